@@ -1,0 +1,39 @@
+"""The MatchRegion task table; gym ids are generated from it."""
+
+from dataclasses import dataclass
+
+import gymnasium as gym
+
+NAMESPACE = "gym_magical"
+MAX_DISTRACTORS = 4
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    n_targets: int
+    n_distractors: int
+    max_episode_steps: int
+
+
+TASKS: dict[str, TaskSpec] = {
+    f"MR-T{n}{'D' if d else ''}-v0": TaskSpec(n, d, 200 if n == 3 else 120) for n in (1, 2, 3) for d in (0, 1)
+}
+"""TX: X green targets; D: one distractor block of another colour. T3 needs a longer limit (MAGICAL.md)."""
+
+
+def check_task(task: str) -> TaskSpec:
+    if task not in TASKS:
+        raise ValueError(f"unknown MatchRegion task {task!r}; known tasks: {', '.join(TASKS)}")
+    return TASKS[task]
+
+
+def register_tasks() -> None:
+    for name, spec in TASKS.items():
+        gym_id = f"{NAMESPACE}/{name}"
+        if gym_id not in gym.registry:
+            gym.register(
+                id=gym_id,
+                entry_point="point_lerobot.envs.magical.env:MatchRegionEnv",
+                max_episode_steps=spec.max_episode_steps,
+                kwargs={"n_targets": spec.n_targets, "n_distractors": spec.n_distractors},
+            )
