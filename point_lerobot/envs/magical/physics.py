@@ -181,6 +181,6 @@ class World:
 
     def step(self, action: int) -> None:
         self.robot.apply(*decode_action(action))
+        self.robot.drive_fingers()  # once per frame, as MAGICAL updates its entities
         for _ in range(SUBSTEPS):
-            self.robot.drive_fingers()
             self.space.step(DT)

@@ -1,0 +1,97 @@
+"""LeRobot env configs, so `--env.type=magical` works in lerobot-train and lerobot-eval.
+
+Importing this module (the installed policy plugin does) registers the types with LeRobot's draccus
+registry. A comma-separated `--env.task` builds one vector env per task, so the eval loop reports each.
+"""
+
+from dataclasses import dataclass, field
+
+import gymnasium as gym
+from lerobot.configs.types import FeatureType, PolicyFeature
+from lerobot.envs.configs import EnvConfig
+from lerobot.utils.constants import ACTION, OBS_IMAGE, OBS_IMAGES, OBS_STATE
+
+from point_lerobot.envs.magical.env import VIEWS
+from point_lerobot.envs.magical.physics import FPS
+from point_lerobot.envs.magical.tasks import MAX_DISTRACTORS, NAMESPACE, check_task
+
+
+def _vector_env(gym_id: str, n_envs: int, use_async: bool, kwargs: dict) -> gym.vector.VectorEnv:
+    def make_one():
+        import point_lerobot  # noqa: F401  (registers the ids inside forkserver workers)
+
+        return gym.make(gym_id, disable_env_checker=True, **kwargs)
+
+    if use_async and n_envs > 1:
+        return gym.vector.AsyncVectorEnv(
+            [make_one] * n_envs, autoreset_mode=gym.vector.AutoresetMode.SAME_STEP, context="forkserver"
+        )
+    return gym.vector.SyncVectorEnv([make_one] * n_envs, autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
+
+
+@EnvConfig.register_subclass("magical")
+@dataclass
+class MagicalEnv(EnvConfig):
+    """MAGICAL-style MatchRegion.
+
+    Args:
+        task: one task (`MR-T1D-v0`) or a comma-separated list (`MR-T1-v0,MR-T1D-v0`) for per-task results.
+        image_size: side of the square camera images (64 as in the POINT paper, or 96 as in MAGICAL).
+        view: `allo` (whole arena), `ego` (turns with the robot) or `both` (two cameras).
+        n_distractors: overrides the task's distractor count (the paper tests 0-3 on a model trained with 1).
+        render_size: side of the frames `render()` gives for eval videos.
+    """
+
+    task: str | None = "MR-T1-v0"
+    fps: int = FPS
+    image_size: int = 64
+    view: str = "allo"
+    n_distractors: int | None = None
+    render_size: int = 256
+    features: dict[str, PolicyFeature] = field(default_factory=dict)
+    features_map: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self):
+        for task in self.tasks:
+            check_task(task)
+        if self.view not in VIEWS:
+            raise ValueError(f"`view` must be one of {list(VIEWS)}. Got {self.view!r}.")
+        if self.n_distractors is not None and not 0 <= self.n_distractors <= MAX_DISTRACTORS:
+            raise ValueError(f"`n_distractors` must be in [0, {MAX_DISTRACTORS}]. Got {self.n_distractors}.")
+        image = PolicyFeature(type=FeatureType.VISUAL, shape=(self.image_size, self.image_size, 3))
+        self.features = {
+            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(1,)),
+            "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(4,)),
+        }
+        self.features_map = {ACTION: ACTION, "agent_pos": OBS_STATE}
+        if self.view == "both":
+            for camera in ("allo", "ego"):
+                self.features[f"pixels/{camera}"] = image
+                self.features_map[f"pixels/{camera}"] = f"{OBS_IMAGES}.{camera}"
+        else:
+            self.features["pixels"] = image
+            self.features_map["pixels"] = OBS_IMAGE
+
+    @property
+    def tasks(self) -> list[str]:
+        return [t.strip() for t in (self.task or "").split(",") if t.strip()]
+
+    @property
+    def package_name(self) -> str:
+        return NAMESPACE
+
+    @property
+    def gym_kwargs(self) -> dict:
+        kwargs = {"image_size": self.image_size, "view": self.view, "render_size": self.render_size}
+        if self.n_distractors is not None:
+            kwargs["n_distractors"] = self.n_distractors
+        return kwargs
+
+    def create_envs(
+        self, n_envs: int, use_async_envs: bool = False
+    ) -> dict[str, dict[int, gym.vector.VectorEnv]]:
+        """{task: {0: vector env}}: one suite per task, so results are reported per task."""
+        return {
+            task: {0: _vector_env(f"{NAMESPACE}/{task}", n_envs, use_async_envs, self.gym_kwargs)}
+            for task in self.tasks
+        }

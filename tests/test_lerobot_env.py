@@ -1,0 +1,59 @@
+"""The env as LeRobot's factory, observation preprocessing and eval loop see it."""
+
+import numpy as np
+import pytest
+from lerobot.envs.configs import EnvConfig
+from lerobot.envs.factory import make_env
+from lerobot.envs.utils import env_to_policy_features, preprocess_observation
+
+from point_lerobot.envs.lerobot import MagicalEnv
+
+
+def test_registered_as_magical():
+    assert EnvConfig.get_choice_class("magical") is MagicalEnv
+
+
+@pytest.mark.parametrize(
+    ("view", "keys"),
+    [("allo", {"observation.image"}), ("both", {"observation.images.allo", "observation.images.ego"})],
+)
+def test_make_env_preprocess_and_step_with_a_batch_of_actions(view, keys):
+    cfg = MagicalEnv(task="MR-T1D-v0", view=view)
+    envs = make_env(cfg, n_envs=2)
+    vec = envs["MR-T1D-v0"][0]
+    obs, _ = vec.reset(seed=[1000, 1001])
+    batch = preprocess_observation(obs)
+    assert set(batch) == keys | {"observation.state"}
+    for key in keys:
+        assert batch[key].shape == (2, 3, 64, 64) and 0.0 <= batch[key].min() and batch[key].max() <= 1.0
+    assert batch["observation.state"].shape == (2, 4)
+    obs, reward, terminated, truncated, info = vec.step(np.array([[3.0], [12.0]], dtype=np.float32))
+    assert reward.shape == (2,) and info["score"].shape == (2,)
+    assert vec.call("_max_episode_steps") == (120, 120)
+    assert set(env_to_policy_features(cfg)) == keys | {"observation.state", "action"}
+
+
+def test_a_task_list_gives_one_suite_per_task():
+    envs = make_env(MagicalEnv(task="MR-T1-v0, MR-T3D-v0"), n_envs=1)
+    assert list(envs) == ["MR-T1-v0", "MR-T3D-v0"]
+    assert envs["MR-T3D-v0"][0].call("_max_episode_steps") == (200,)
+
+
+def test_n_distractors_override_reaches_the_env():
+    vec = make_env(MagicalEnv(task="MR-T1D-v0", n_distractors=3), n_envs=1)["MR-T1D-v0"][0]
+    vec.reset(seed=0)
+    layout = vec.envs[0].unwrapped.layout
+    assert len(layout.blocks) == 4
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"task": "MR-T9-v0"}, "unknown MatchRegion task 'MR-T9-v0'"),
+        ({"view": "side"}, "`view` must be one of"),
+        ({"n_distractors": 9}, "`n_distractors` must be in"),
+    ],
+)
+def test_bad_config_raises_one_clear_error(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        MagicalEnv(**kwargs)
