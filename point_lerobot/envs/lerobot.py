@@ -11,16 +11,20 @@ from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_IMAGE, OBS_IMAGES, OBS_STATE
 
+from point_lerobot.envs.episode_log import EpisodeLog
 from point_lerobot.envs.magical.env import VIEWS
 from point_lerobot.envs.magical.physics import FPS
 from point_lerobot.envs.magical.tasks import MAX_DISTRACTORS, NAMESPACE, check_task
 
 
-def _vector_env(gym_id: str, n_envs: int, use_async: bool, kwargs: dict) -> gym.vector.VectorEnv:
+def _vector_env(
+    gym_id: str, n_envs: int, use_async: bool, kwargs: dict, episode_log: str | None
+) -> gym.vector.VectorEnv:
     def make_one():
         import point_lerobot  # noqa: F401  (registers the ids inside forkserver workers)
 
-        return gym.make(gym_id, disable_env_checker=True, **kwargs)
+        env = gym.make(gym_id, disable_env_checker=True, **kwargs)
+        return EpisodeLog(env, episode_log, gym_id.split("/")[-1]) if episode_log else env
 
     if use_async and n_envs > 1:
         return gym.vector.AsyncVectorEnv(
@@ -40,6 +44,8 @@ class MagicalEnv(EnvConfig):
         view: `allo` (whole arena), `ego` (turns with the robot) or `both` (two cameras).
         n_distractors: overrides the task's distractor count (the paper tests 0-3 on a model trained with 1).
         render_size: side of the frames `render()` gives for eval videos.
+        episode_log: a JSON-lines file that gets each finished episode's task, seed, steps, final score
+            and `progress` (LeRobot's eval loop keeps only rewards and success).
     """
 
     task: str | None = "MR-T1-v0"
@@ -48,6 +54,7 @@ class MagicalEnv(EnvConfig):
     view: str = "allo"
     n_distractors: int | None = None
     render_size: int = 256
+    episode_log: str | None = None
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
@@ -92,6 +99,10 @@ class MagicalEnv(EnvConfig):
     ) -> dict[str, dict[int, gym.vector.VectorEnv]]:
         """{task: {0: vector env}}: one suite per task, so results are reported per task."""
         return {
-            task: {0: _vector_env(f"{NAMESPACE}/{task}", n_envs, use_async_envs, self.gym_kwargs)}
+            task: {
+                0: _vector_env(
+                    f"{NAMESPACE}/{task}", n_envs, use_async_envs, self.gym_kwargs, self.episode_log
+                )
+            }
             for task in self.tasks
         }
