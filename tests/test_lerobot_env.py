@@ -1,11 +1,15 @@
 """The env as LeRobot's factory, observation preprocessing and eval loop see it."""
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from lerobot.envs.configs import EnvConfig
 from lerobot.envs.factory import make_env
 from lerobot.envs.utils import env_to_policy_features, preprocess_observation
 
+from point_lerobot.envs.episode_log import read_episode_log
 from point_lerobot.envs.lerobot import MagicalEnv
 
 
@@ -57,3 +61,31 @@ def test_n_distractors_override_reaches_the_env():
 def test_bad_config_raises_one_clear_error(kwargs, message):
     with pytest.raises(ValueError, match=message):
         MagicalEnv(**kwargs)
+
+
+def test_lerobot_finds_the_env_and_policy_types_through_the_installed_distribution():
+    # A fresh interpreter, as lerobot-eval starts: only LeRobot's own plugin discovery imports us.
+    code = (
+        "from lerobot.utils.import_utils import register_third_party_plugins\n"
+        "from lerobot.envs.configs import EnvConfig\n"
+        "from lerobot.configs.policies import PreTrainedConfig\n"
+        "register_third_party_plugins()\n"
+        "env, policy = EnvConfig.get_choice_class('magical'), PreTrainedConfig.get_choice_class('point_bc')\n"
+        "print(env.__name__, policy.__name__)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["MagicalEnv", "PointBCConfig"]
+
+
+def test_episode_log_keeps_each_finished_episode_with_its_seed_and_progress(tmp_path):
+    log = tmp_path / "episodes.jsonl"
+    vec = make_env(MagicalEnv(task="MR-T1-v0", episode_log=str(log)), n_envs=2)["MR-T1-v0"][0]
+    vec.reset(seed=[1000, 1001])
+    for _ in range(120):
+        vec.step(np.zeros((2, 1), dtype=np.float32))
+    records = read_episode_log(log)
+    assert [(r["task"], r["seed"], r["steps"]) for r in records] == [
+        ("MR-T1-v0", 1000, 120),
+        ("MR-T1-v0", 1001, 120),
+    ]
+    assert all(r["score"] == 0.0 and r["progress"] == 0.0 and r["is_success"] is False for r in records)

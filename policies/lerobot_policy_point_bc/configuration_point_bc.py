@@ -1,0 +1,165 @@
+"""Configuration of the `point_bc` policy: visual behavioural cloning over discrete actions with an IMPALA
+encoder and a pluggable regularizer (POINT by default)."""
+
+from dataclasses import dataclass, field
+
+from lerobot.configs import NormalizationMode, PreTrainedConfig
+from lerobot.optim import AdamConfig
+
+from .regularizers import REGULARIZERS
+
+GRADCAM_CLASSES = ("predicted", "expert")
+
+
+@PreTrainedConfig.register_subclass("point_bc")
+@dataclass
+class PointBCConfig(PreTrainedConfig):
+    """Configuration of the POINT behavioural-cloning policy.
+
+    Inputs: at least one image feature (`observation.image` or `observation.images.<camera>`), each with
+    its own IMPALA encoder, and optionally `observation.state`. Output: `action` of shape (1,) holding
+    integer action ids in [0, n_actions). Choices marked *open* are this project's reconstruction of
+    details the POINT paper does not give.
+
+    Args:
+        n_actions: Number of discrete actions (MAGICAL: 18). The dataset's largest action id must be
+            smaller; this is checked when the policy is built from dataset statistics.
+        feature_dim: Size of each camera's IMPALA feature.
+        normalization_mapping: Normalization mode per feature type. Images arrive as float in [0, 1]
+            and IMPALA expects that range (identity); states are standardised; actions are ids (identity).
+        regularizer: Name in `regularizers.REGULARIZERS`: "none" (vanilla BC) or "point".
+        point_lambda: Weight of the position penalty mean(log D(p_i, f_i)) (paper: 1.0 on MAGICAL, 0.1
+            elsewhere).
+        point_sample_n: Points drawn from each image's GradCAM++ map per step.
+        point_disc_repeat: Discriminator optimiser steps per batch.
+        point_embed_dim: Discriminator embedding size e.
+        point_disc_lr: Learning rate of the discriminator's own Adam.
+        target_update_period: Optimizer steps between hard copies of the live model into the target model
+            whose GradCAM++ maps give the points (*open*).
+        point_warmup_steps: Optimizer steps of plain BC before the regularizer starts (*open*); the target
+            is copied when it starts.
+        gradcam_class: Class whose logit GradCAM++ explains: "predicted" (the target's argmax, as
+            pytorch-grad-cam does without a target) or "expert" (the dataset action) (*open*).
+        point_gradcam_relu: Take the map at the last stage after its ReLU (True) or before it (*open*).
+        point_temperature: Points are drawn with probability proportional to map ** (1 / temperature)
+            (*open*); 1.0 uses the normalised map as it is.
+        point_cameras: Image keys or camera names (`top` for `observation.images.top`) that are
+            regularised; empty means all.
+        point_cache_maps: Reuse each frame's target map, keyed by the batch's dataset `index`, until the
+            next target copy. Turn it off when the dataset applies random image transforms.
+        optimizer_lr: Adam learning rate of the BC model.
+        optimizer_weight_decay: Adam weight decay of the BC model.
+        push_to_hub: Upload the policy when training ends; off, so local runs need no Hub repo id.
+    """
+
+    # Input / output structure.
+    n_actions: int = 18
+    normalization_mapping: dict[str, NormalizationMode] = field(
+        default_factory=lambda: {
+            "VISUAL": NormalizationMode.IDENTITY,
+            "STATE": NormalizationMode.MEAN_STD,
+            "ACTION": NormalizationMode.IDENTITY,
+        }
+    )
+
+    # Architecture.
+    feature_dim: int = 256
+
+    # Regularizer.
+    regularizer: str = "point"
+    point_lambda: float = 1.0
+    point_sample_n: int = 4
+    point_disc_repeat: int = 4
+    point_embed_dim: int = 64
+    point_disc_lr: float = 3e-4
+    # 500 steps at batch 128 is 64k samples, several epochs of a 100-demo MAGICAL dataset: the maps lag the
+    # model by little while each frame's cached map is reused many times (the prototype's value).
+    target_update_period: int = 500
+    # 1000 steps at batch 128 is the prototype's 2000-step warm-up at batch 64 (128k samples): GradCAM++
+    # of an untrained network is noise, so the regularizer waits until the policy attends to something.
+    point_warmup_steps: int = 1000
+    gradcam_class: str = "predicted"
+    # After the ReLU the activations are non-negative, as in the ResNet layers GradCAM++ was designed for,
+    # so sum_ab(A) >= 0 and alpha's denominator stays positive.
+    point_gradcam_relu: bool = True
+    point_temperature: float = 1.0
+    point_cameras: list[str] = field(default_factory=list)
+    point_cache_maps: bool = True
+
+    # Training preset (the paper's Adam; the discriminator has its own, built by the policy).
+    optimizer_lr: float = 3e-4
+    optimizer_weight_decay: float = 1e-4
+
+    # Local runs must not ask for a Hub repo id.
+    push_to_hub: bool = False
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.regularizer not in REGULARIZERS:
+            raise ValueError(
+                f"`regularizer` must be one of {sorted(REGULARIZERS)}. Got '{self.regularizer}'."
+            )
+        if self.gradcam_class not in GRADCAM_CLASSES:
+            raise ValueError(
+                f"`gradcam_class` must be one of {list(GRADCAM_CLASSES)}. Got '{self.gradcam_class}'."
+            )
+        for name in ("n_actions", "feature_dim", "point_sample_n", "point_embed_dim", "target_update_period"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"`{name}` must be at least 1. Got {getattr(self, name)}.")
+        for name in ("point_disc_repeat", "point_warmup_steps"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"`{name}` must be >= 0. Got {getattr(self, name)}.")
+        if self.point_temperature <= 0:
+            raise ValueError(f"`point_temperature` must be > 0. Got {self.point_temperature}.")
+
+    def get_optimizer_preset(self) -> AdamConfig:
+        return AdamConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay)
+
+    def get_scheduler_preset(self) -> None:
+        return None
+
+    def validate_features(self) -> None:
+        if not self.image_features:
+            raise ValueError(
+                "`input_features` must contain at least one image feature (observation.image or "
+                f"observation.images.<camera>). Got {sorted(self.input_features or {})}."
+            )
+        action = self.action_feature
+        if action is not None and tuple(action.shape) != (1,):
+            raise ValueError(
+                f"`output_features['action']` must have shape (1,) holding a discrete action id. "
+                f"Got {tuple(action.shape)}."
+            )
+        unknown = [
+            c for c in self.point_cameras if c not in self.image_features and c not in self.camera_names
+        ]
+        if unknown:
+            raise ValueError(
+                f"`point_cameras` must name image keys or cameras among {sorted(self.camera_names)}. "
+                f"Got {unknown}."
+            )
+
+    @property
+    def camera_names(self) -> dict[str, str]:
+        """Camera name -> image key (`observation.images.top` -> `top`, `observation.image` -> `image`)."""
+        return {key.rsplit(".", 1)[-1]: key for key in self.image_features}
+
+    @property
+    def point_image_keys(self) -> list[str]:
+        """The image keys the regularizer acts on."""
+        if not self.point_cameras:
+            return list(self.image_features)
+        wanted = {self.camera_names.get(camera, camera) for camera in self.point_cameras}
+        return [key for key in self.image_features if key in wanted]
+
+    @property
+    def observation_delta_indices(self) -> None:
+        return None
+
+    @property
+    def action_delta_indices(self) -> None:
+        return None
+
+    @property
+    def reward_delta_indices(self) -> None:
+        return None

@@ -1,0 +1,177 @@
+"""The `point_bc` policy: a thin LeRobot wrapper (batch keys, loss dict, target syncs) over `PointBCModel`,
+one IMPALA encoder per camera plus a linear head over discrete actions, and the configured regularizer."""
+
+from typing import Any
+
+import torch
+import torch.nn.functional as F  # noqa: N812
+from lerobot.policies.pretrained import PreTrainedPolicy
+from lerobot.utils.constants import ACTION, OBS_STATE
+from torch import Tensor, nn
+
+from .configuration_point_bc import PointBCConfig
+from .gradcam import batched_gradcam_pp
+from .impala import ImpalaEncoder
+from .regularizers import StepContext, make_regularizer
+
+
+def module_key(image_key: str) -> str:
+    """`observation.images.top` -> `observation_images_top` (module names cannot hold dots)."""
+    return image_key.replace(".", "_")
+
+
+class PointBCModel(nn.Module):
+    """Images (and state) -> action logits; tensors in, tensors out."""
+
+    def __init__(self, config: PointBCConfig):
+        super().__init__()
+        self.image_keys = list(config.image_features)
+        self.encoders = nn.ModuleDict()
+        for key, ft in config.image_features.items():
+            channels, height, width = ft.shape
+            self.encoders[module_key(key)] = ImpalaEncoder(channels, (height, width), config.feature_dim)
+        state = config.robot_state_feature
+        self.state_dim = state.shape[0] if state is not None else 0
+        self.head = nn.Linear(config.feature_dim * len(self.image_keys) + self.state_dim, config.n_actions)
+
+    def encoder(self, key: str) -> ImpalaEncoder:
+        return self.encoders[module_key(key)]
+
+    def feature_maps(self, images: dict[str, Tensor]) -> dict[str, Tensor]:
+        out = {}
+        for key in self.image_keys:
+            x = images[key]
+            if x.device.type == "cpu":
+                # Channels-last inputs pick oneDNN's fast convolutions: 231 -> 136 ms per step at batch 128.
+                # The weights stay contiguous: LeRobot's safetensors checkpoints refuse other layouts.
+                x = x.contiguous(memory_format=torch.channels_last)
+            out[key] = self.encoder(key).feature_map(x)  # (B, 32, h, w)
+        return out
+
+    def logits(self, features: dict[str, Tensor], state: Tensor | None) -> Tensor:
+        parts = [features[key] for key in self.image_keys]
+        if self.state_dim:
+            parts.append(state.reshape(state.shape[0], -1))
+        return self.head(torch.cat(parts, dim=1))  # (B, n_actions)
+
+    def forward(
+        self, images: dict[str, Tensor], state: Tensor | None, fmap_hook=None
+    ) -> tuple[Tensor, dict[str, Tensor]]:
+        fmaps = self.feature_maps(images)
+        if fmap_hook is not None:
+            fmaps = {key: fmap_hook(key, fmap) for key, fmap in fmaps.items()}
+        features = {key: self.encoder(key).head(fmap) for key, fmap in fmaps.items()}  # (B, 256) each
+        return self.logits(features, state), features
+
+    def gradcam_maps(
+        self,
+        images: dict[str, Tensor],
+        state: Tensor | None,
+        keys: list[str],
+        classes: Tensor | None = None,
+        after_relu: bool = True,
+    ) -> dict[str, Tensor]:
+        """GradCAM++ maps (B, h, w) at the last conv stage of the cameras in `keys` for `classes` (None:
+        the predicted argmax). One forward, one autograd.grad through the part behind the maps only.
+        """
+        with torch.no_grad():
+            fmaps = self.feature_maps(images)
+            if after_relu:
+                fmaps = {key: torch.relu(fmap) for key, fmap in fmaps.items()}
+            fixed = {
+                key: self.encoder(key).head(fmap, relu_applied=after_relu)
+                for key, fmap in fmaps.items()
+                if key not in keys
+            }
+
+        def logits_fn(leaves: list[Tensor]) -> Tensor:
+            feats = dict(fixed)
+            for key, leaf in zip(keys, leaves, strict=True):
+                feats[key] = self.encoder(key).head(leaf, relu_applied=after_relu)
+            return self.logits(feats, state)
+
+        maps, _ = batched_gradcam_pp([fmaps[key] for key in keys], logits_fn, classes)
+        return dict(zip(keys, maps, strict=True))
+
+
+class PointBCPolicy(PreTrainedPolicy):
+    """Behavioural cloning over discrete actions with a pluggable regularizer (POINT by default)."""
+
+    config_class = PointBCConfig
+    name = "point_bc"
+
+    def __init__(self, config: PointBCConfig, **kwargs: Any):
+        super().__init__(config)
+        # Denormal floats slowed a CPU training run fourfold after ~1,500 steps in the prototype.
+        torch.set_flush_denormal(True)
+        config.validate_features()
+        self.config = config
+        stats = kwargs.get("dataset_stats")
+        if stats is None and kwargs.get("dataset_meta") is not None:
+            stats = kwargs["dataset_meta"].stats
+        check_action_range(config, stats)
+        self.model = PointBCModel(config)
+        self.regularizer = make_regularizer(config, self.model)
+        # Optimizer steps done; a buffer, so warm-up and target syncs survive checkpoint resume.
+        self.register_buffer("n_steps", torch.zeros((), dtype=torch.long))
+
+    def get_optim_params(self) -> Any:
+        return self.model.parameters()  # the regularizer's own parts have their own optimiser
+
+    def reset(self) -> None:
+        return None
+
+    def _images(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        return {key: batch[key] for key in self.model.image_keys}
+
+    @torch.no_grad()
+    def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs: Any) -> Tensor:
+        logits, _ = self.model(self._images(batch), batch.get(OBS_STATE))
+        return logits.argmax(dim=1).to(torch.float32)[:, None, None]  # (B, 1, 1)
+
+    @torch.no_grad()
+    def select_action(self, batch: dict[str, Tensor], **kwargs: Any) -> Tensor:
+        """(B, 1) float action ids: LeRobot's vector env hands each env a (1,) float array."""
+        return self.predict_action_chunk(batch)[:, 0]
+
+    def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float]]:
+        images = self._images(batch)
+        state = batch.get(OBS_STATE)
+        batch_size = images[self.model.image_keys[0]].shape[0]
+        actions = batch[ACTION].reshape(batch_size, -1)[:, 0].long()  # (B,); a (1,) feature may arrive (1, B)
+        hook = None
+        if self.training:
+            images = self.regularizer.augment(images)
+            hook = self.regularizer.feature_map
+        logits, features = self.model(images, state, hook)
+        bc_loss = F.cross_entropy(logits, actions)
+        logs = {"bc_loss": bc_loss.item(), "acc": (logits.argmax(1) == actions).float().mean().item()}
+        logs["reg_loss"] = 0.0
+        loss = bc_loss
+        if self.training:
+            index = batch.get("index")
+            ctx = StepContext(images, state, actions, logits, features, index, int(self.n_steps))
+            reg_term, reg_logs = self.regularizer.loss(self.model, ctx)
+            loss = loss + reg_term
+            logs.update(reg_logs)
+        return loss, logs
+
+    def update(self) -> None:
+        """LeRobot calls this after each optimizer step: count it and let the regularizer sync its target."""
+        self.n_steps += 1
+        self.regularizer.on_step(self.model, int(self.n_steps))
+
+
+def check_action_range(config: PointBCConfig, stats: dict[str, dict[str, Any]] | None) -> None:
+    """The dataset's largest action id must fit the head: one clear error instead of a CUDA assert."""
+    if not stats or ACTION not in stats or "max" not in stats[ACTION]:
+        return
+    largest = int(torch.as_tensor(stats[ACTION]["max"]).max().item())
+    smallest = torch.as_tensor(stats[ACTION].get("min", 0)).min().item()
+    if smallest < 0:
+        raise ValueError(f"`action` must hold ids >= 0. Got a smallest action of {smallest}.")
+    if largest >= config.n_actions:
+        raise ValueError(
+            f"`n_actions` must be greater than the dataset's largest action id. Got n_actions="
+            f"{config.n_actions} with largest action {largest}; set --policy.n_actions={largest + 1} or more."
+        )

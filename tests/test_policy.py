@@ -1,0 +1,221 @@
+"""The `point_bc` policy as LeRobot drives it: shapes, actions, checkpoints, target syncs, bad input."""
+
+import dataclasses
+
+import pytest
+import torch
+from lerobot.configs import PreTrainedConfig
+from lerobot.configs.types import FeatureType, PolicyFeature
+from lerobot.utils.constants import ACTION, OBS_IMAGE, OBS_IMAGES, OBS_STATE
+from lerobot_policy_point_bc import PointBCConfig, PointBCPolicy
+from lerobot_policy_point_bc.regularizers import REGULARIZERS, StepContext
+
+TOP, WRIST = f"{OBS_IMAGES}.top", f"{OBS_IMAGES}.wrist"
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    """Small batches: on the shared cores, one torch thread is faster than two fighting the load."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+def make_config(cameras=(OBS_IMAGE,), size=32, state_dim=4, **overrides) -> PointBCConfig:
+    inputs = {cam: PolicyFeature(FeatureType.VISUAL, (3, size, size)) for cam in cameras}
+    if state_dim:
+        inputs[OBS_STATE] = PolicyFeature(FeatureType.STATE, (state_dim,))
+    defaults = {"device": "cpu", "point_warmup_steps": 0}
+    return PointBCConfig(
+        input_features=inputs,
+        output_features={ACTION: PolicyFeature(FeatureType.ACTION, (1,))},
+        **{**defaults, **overrides},
+    )
+
+
+def make_batch(config: PointBCConfig, batch_size: int = 4, seed: int = 0) -> dict:
+    gen = torch.Generator().manual_seed(seed)
+    batch = {key: torch.rand(batch_size, *f.shape, generator=gen) for key, f in config.image_features.items()}
+    if config.robot_state_feature is not None:
+        batch[OBS_STATE] = torch.randn(batch_size, *config.robot_state_feature.shape, generator=gen)
+    batch[ACTION] = torch.randint(0, config.n_actions, (batch_size,), generator=gen).float()
+    batch["index"] = torch.arange(batch_size)
+    return batch
+
+
+def train_step(policy: PointBCPolicy, batch: dict, optimizer: torch.optim.Optimizer) -> dict:
+    policy.train()
+    loss, logs = policy.forward(batch)
+    loss.backward()
+    optimizer.step()
+    optimizer.zero_grad()
+    policy.update()
+    return logs
+
+
+@pytest.mark.parametrize(
+    "cameras,state_dim",
+    [((OBS_IMAGE,), 4), ((TOP, WRIST), 4), ((TOP, WRIST), 0)],
+    ids=["one", "two", "nostate"],
+)
+def test_forward_and_select_action_shapes(cameras, state_dim):
+    config = make_config(cameras, state_dim=state_dim)
+    policy = PointBCPolicy(config)
+    batch = make_batch(config, batch_size=3)
+    loss, logs = policy.forward(batch)
+    assert loss.shape == () and torch.isfinite(loss)
+    assert set(logs) == {"bc_loss", "acc", "reg_loss", "disc_loss", "disc_acc"}
+    assert all(isinstance(v, float) for v in logs.values())
+    action = policy.select_action(batch)
+    assert action.shape == (3, 1)
+    assert torch.equal(action, action.round()) and 0 <= action.min() and action.max() < config.n_actions
+
+
+def test_action_arriving_as_one_by_batch_is_reshaped():
+    """A (1,) dataset feature can reach the policy as (1, B) after LeRobot's batch step."""
+    config = make_config()
+    policy = PointBCPolicy(config).eval()
+    batch = make_batch(config, batch_size=5)
+    loss_flat, _ = policy.forward(batch)
+    loss_row, _ = policy.forward({**batch, ACTION: batch[ACTION][None, :]})
+    loss_col, _ = policy.forward({**batch, ACTION: batch[ACTION][:, None]})
+    assert torch.allclose(loss_flat, loss_row) and torch.allclose(loss_flat, loss_col)
+
+
+def test_encoder_size_follows_the_image_size():
+    for size, map_side in ((64, 8), (96, 12)):
+        policy = PointBCPolicy(make_config(size=size))
+        encoder = policy.model.encoder(OBS_IMAGE)
+        assert encoder.map_hw == (map_side, map_side)
+        assert encoder.fc.in_features == 32 * map_side * map_side
+        assert policy.select_action(make_batch(policy.config, 2)).shape == (2, 1)
+    at_64 = PointBCPolicy(make_config(size=64, state_dim=0)).model
+    assert sum(p.numel() for p in at_64.encoders.parameters()) == 622_144  # POINT.md's count
+
+
+@pytest.mark.parametrize("regularizer", sorted(REGULARIZERS))
+def test_every_registered_regularizer_trains(regularizer):
+    config = make_config(regularizer=regularizer)
+    policy = PointBCPolicy(config)
+    optimizer = config.get_optimizer_preset().build(policy.get_optim_params())
+    before = [p.detach().clone() for p in policy.model.parameters()]
+    logs = train_step(policy, make_batch(config, batch_size=6), optimizer)
+    assert all(torch.isfinite(torch.tensor(v)) for v in logs.values())
+    assert any(not torch.equal(b, p) for b, p in zip(before, policy.model.parameters(), strict=True))
+    # The BC loss never leaves gradients on the regularizer's own parts (D, target): they would
+    # distort LeRobot's gradient clipping over policy.parameters().
+    assert all(p.grad is None for p in policy.regularizer.parameters())
+
+
+def test_point_cameras_limits_the_penalty_to_the_named_camera():
+    config = make_config((TOP, WRIST), point_cameras=["top"])
+    policy = PointBCPolicy(config).train()
+    assert list(policy.regularizer.discs) == ["observation_images_top"]
+    batch = make_batch(config, batch_size=6)
+    images = {key: batch[key] for key in (TOP, WRIST)}
+    logits, features = policy.model(images, batch[OBS_STATE])
+    ctx = StepContext(images, batch[OBS_STATE], batch[ACTION].long(), logits, features, None, 0)
+    reg_term, logs = policy.regularizer.loss(policy.model, ctx)
+    reg_term.backward()
+    assert 0.0 <= logs["disc_acc"] <= 1.0 and logs["reg_loss"] < 0
+    assert policy.model.encoder(TOP).fc.weight.grad.abs().sum() > 0
+    assert policy.model.encoder(WRIST).fc.weight.grad is None
+    with pytest.raises(ValueError, match="`point_cameras` must name"):
+        PointBCPolicy(make_config((TOP,), point_cameras=["side"]))
+
+
+def test_save_and_load_gives_the_same_actions_and_training_state(tmp_path):
+    config = make_config((TOP, WRIST), target_update_period=3)
+    policy = PointBCPolicy(config)
+    optimizer = config.get_optimizer_preset().build(policy.get_optim_params())
+    for seed in range(2):
+        train_step(policy, make_batch(config, batch_size=4, seed=seed), optimizer)
+    policy.save_pretrained(tmp_path)
+    loaded = PointBCPolicy.from_pretrained(tmp_path)
+    batch = make_batch(config, batch_size=8, seed=9)
+    assert torch.equal(policy.eval().select_action(batch), loaded.select_action(batch))
+    assert int(loaded.n_steps) == 2
+    for a, b in zip(policy.state_dict().values(), loaded.state_dict().values(), strict=True):
+        assert torch.equal(a, b)  # target and discriminators included
+    loaded_opt = config.get_optimizer_preset().build(loaded.get_optim_params())
+    assert "disc_acc" in train_step(loaded, batch, loaded_opt)  # D's optimiser is rebuilt on demand
+
+
+def test_target_is_copied_when_warmup_ends_and_every_period():
+    config = make_config(point_warmup_steps=2, target_update_period=3)
+    policy = PointBCPolicy(config)
+    optimizer = config.get_optimizer_preset().build(policy.get_optim_params())
+    target, live = policy.regularizer.target, policy.model
+
+    def synced() -> bool:
+        pairs = zip(target.state_dict().values(), live.state_dict().values(), strict=True)
+        return all(torch.equal(a, b) for a, b in pairs)
+
+    history = []
+    for step in range(1, 7):
+        logs = train_step(policy, make_batch(config, seed=step), optimizer)
+        history.append((step, synced(), "disc_acc" in logs))
+    # steps 1-2: warm-up, no regularizer; copies after steps 2 and 5; active from the 3rd step on.
+    assert history == [
+        (1, False, False),
+        (2, True, False),
+        (3, False, True),
+        (4, False, True),
+        (5, True, True),
+        (6, False, True),
+    ]
+
+
+def test_cached_maps_equal_fresh_maps_until_the_target_is_copied():
+    config = make_config(target_update_period=1)
+    policy = PointBCPolicy(config).train()
+    reg = policy.regularizer
+    batch = make_batch(config, batch_size=4)
+    fresh = reg.target.gradcam_maps({OBS_IMAGE: batch[OBS_IMAGE]}, batch[OBS_STATE], [OBS_IMAGE])[OBS_IMAGE]
+    images = {OBS_IMAGE: batch[OBS_IMAGE]}
+    ctx = StepContext(
+        images, batch[OBS_STATE], batch[ACTION].long(), torch.zeros(4, 18), {}, batch["index"], 0
+    )
+    assert torch.allclose(reg.target_maps(ctx)[OBS_IMAGE], fresh)
+    # A different image under a cached index returns the cached map: the cache is keyed by index.
+    other = {**ctx.__dict__, "images": {OBS_IMAGE: torch.rand(4, 3, 32, 32)}}
+    assert torch.allclose(reg.target_maps(StepContext(**other))[OBS_IMAGE], fresh)
+    reg.on_step(policy.model, 1)  # a target copy clears the cache
+    assert not torch.allclose(reg.target_maps(StepContext(**other))[OBS_IMAGE], fresh)
+
+
+def test_config_without_images_is_refused():
+    with pytest.raises(ValueError, match="`input_features` must contain at least one image feature"):
+        PointBCPolicy(make_config(cameras=()))
+
+
+def test_dataset_with_more_actions_than_the_head_is_refused():
+    config = make_config(n_actions=4)
+    stats = {ACTION: {"min": torch.tensor([0.0]), "max": torch.tensor([17.0])}}
+    with pytest.raises(ValueError, match=r"`n_actions` must be greater than .* Got n_actions=4 .* 17"):
+        PointBCPolicy(config, dataset_stats=stats)
+    PointBCPolicy(make_config(n_actions=18), dataset_stats=stats)  # 0..17 fits 18 actions
+    with pytest.raises(ValueError, match="`action` must hold ids >= 0"):
+        PointBCPolicy(
+            make_config(), dataset_stats={ACTION: {"min": torch.tensor([-1.0]), "max": stats[ACTION]["max"]}}
+        )
+
+
+def test_unknown_regularizer_is_refused():
+    with pytest.raises(ValueError, match=r"`regularizer` must be one of \[.*'point'.*\]. Got 'pointt'"):
+        make_config(regularizer="pointt")
+
+
+def test_continuous_action_feature_is_refused():
+    config = make_config()
+    config.output_features = {ACTION: PolicyFeature(FeatureType.ACTION, (7,))}
+    with pytest.raises(ValueError, match=r"must have shape \(1,\)"):
+        PointBCPolicy(config)
+
+
+def test_every_config_field_is_documented():
+    base = {f.name for f in dataclasses.fields(PreTrainedConfig)} - {"push_to_hub"}
+    own = [f.name for f in dataclasses.fields(PointBCConfig) if f.name not in base]
+    missing = [name for name in own if f"        {name}: " not in PointBCConfig.__doc__]
+    assert not missing, f"fields without an Args: entry: {missing}"
