@@ -1,72 +1,127 @@
-"""`make demo`: the scripted expert on every MatchRegion task, a table of its scores and a PNG strip.
+"""`make demo`: the whole job on a small default, through the same commands a user runs.
 
-Usage: python -m point_lerobot.demo [--episodes 20] [--out demo_out]
+1. collect 50 scripted MR-T1 demonstrations (`python -m collect.scripted`),
+2. train point_bc on the CPU (`lerobot-train --policy.type=point_bc`),
+3. evaluate on 50 unseen layouts (`lerobot-eval`, seeds 1000-1049; demos come from seeds >= 100000),
+4. print the mean score and success rate, and write GradCAM++ heatmaps of evaluation frames as a PNG.
+
+Usage: python -m point_lerobot.demo [--steps 2000] [--out demo_out]
 """
 
 import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
 import time
 from pathlib import Path
 
-import cv2
-import gymnasium as gym
-import numpy as np
-from tqdm import tqdm
+from point_lerobot.envs.episode_log import read_episode_log
 
-from point_lerobot.envs.magical import TASKS
-from point_lerobot.envs.magical.expert import MatchRegionExpert
-
-STRIP_FRAMES = 8
-DEMO_SEED = 50_000
-"""Far from LeRobot's evaluation seeds (1000 + i)."""
+TASK = "MR-T1-v0"
+SECONDS_PER_STEP = 0.12
+"""Measured on a 2-core CPU at batch 64 with POINT on (benchmarks/RESULTS.md); for the time estimate."""
 
 
-def roll(env: gym.Env, expert: MatchRegionExpert, seed: int, keep_frames: bool) -> tuple[dict, list]:
-    env.reset(seed=seed)
-    expert.reset()
-    frames = [env.render()] if keep_frames else []
-    steps, done = 0, False
-    while not done:
-        _, _, terminated, truncated, info = env.step(expert.act())
-        steps += 1
-        done = terminated or truncated
-        if keep_frames:
-            frames.append(env.render())
-    return info | {"steps": steps}, frames
+def _bin(name: str) -> str:
+    return str(Path(sys.executable).with_name(name))
 
 
-def strip(frames: list[np.ndarray], n: int = STRIP_FRAMES) -> np.ndarray:
-    picks = np.linspace(0, len(frames) - 1, n).round().astype(int)
-    return np.concatenate([frames[i] for i in picks], axis=1)
+def _env() -> dict[str, str]:
+    env = dict(os.environ, HF_HUB_OFFLINE="1", TOKENIZERS_PARALLELISM="false")
+    # OpenMP threads spin-wait by default; on a small shared CPU that made training steps 20x slower.
+    env.setdefault("OMP_NUM_THREADS", str(os.cpu_count() or 1))
+    return env
+
+
+def _stage(n: int, text: str, estimate_s: float) -> float:
+    print(f"\n[{n}/4] {text} (about {estimate_s / 60:.1f} min)", flush=True)
+    return time.perf_counter()
+
+
+def _run(cmd: list[str], log: Path) -> None:
+    """Runs one command, its output into `log`; LeRobot's training log lines are echoed as they come."""
+    print("  $ " + " ".join(cmd), flush=True)
+    with open(log, "w") as f:
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=_env())
+        tail: list[str] = []
+        for line in proc.stdout:
+            f.write(line)
+            tail = (tail + [line.rstrip()])[-5:]
+            if " step:" in line:
+                print("  " + line.rstrip().split(" ", 2)[-1][:150], flush=True)
+        if proc.wait():
+            print("\n".join("  " + t for t in tail), file=sys.stderr)
+            raise SystemExit(f"error: {Path(cmd[0]).name} failed (exit {proc.returncode}); see {log}")
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--episodes", type=int, default=20, help="layouts per task")
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--episodes", type=int, default=50, help="scripted demonstrations")
+    parser.add_argument("--steps", type=int, default=2000, help="training steps (batch 64)")
+    parser.add_argument("--eval-episodes", type=int, default=50)
     parser.add_argument("--out", type=Path, default=Path("demo_out"))
     args = parser.parse_args()
-    args.out.mkdir(parents=True, exist_ok=True)
-    rows, strips = [], []
+    out = args.out.resolve()
+    if out.exists():
+        print(f"removing the previous demo's {out}")
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+    data, train, evaluation = out / "data" / "mr_t1", out / "train", out / "eval"
+    warmup = args.steps // 4
+    total = 30 + args.steps * SECONDS_PER_STEP + 60
+    print(f"POINT-LeRobot demo on {TASK}: about {total / 60:.0f} min on a 2-core CPU; outputs in {out}")
     start = time.perf_counter()
-    for task, spec in TASKS.items():
-        env = gym.make(f"gym_magical/{task}")
-        expert = MatchRegionExpert(env)
-        results = []
-        for i in tqdm(range(args.episodes), desc=task, leave=False):
-            info, frames = roll(env, expert, DEMO_SEED + i, keep_frames=i == 0)
-            results.append(info)
-            if frames:
-                strips.append(strip(frames))
-        success = np.mean([r["is_success"] for r in results])
-        score = np.mean([r["score"] for r in results])
-        steps = np.mean([r["steps"] for r in results])
-        rows.append((task, spec.n_targets, spec.n_distractors, success, score, steps, spec.max_episode_steps))
-    print(f"\nScripted expert, {args.episodes} layouts per task (seeds from {DEMO_SEED}):\n")
-    print(f"{'task':<11} {'targets':>7} {'distr.':>6} {'success':>8} {'score':>6} {'steps':>6} {'limit':>6}")
-    for task, nt, nd, success, score, steps, limit in rows:
-        print(f"{task:<11} {nt:>7} {nd:>6} {success:>8.2f} {score:>6.2f} {steps:>6.1f} {limit:>6}")
-    path = args.out / "expert_episodes.png"
-    cv2.imwrite(str(path), cv2.cvtColor(np.concatenate(strips, axis=0), cv2.COLOR_RGB2BGR))
-    print(f"\nwrote {path} (one episode per task, {STRIP_FRAMES} frames each) in {time.perf_counter() - start:.0f} s")
+
+    t = _stage(1, f"collecting {args.episodes} scripted demonstrations", 20)
+    _run(
+        [sys.executable, "-m", "collect.scripted", "--env", "magical", "--task", TASK]
+        + ["--episodes", str(args.episodes), "--root", str(data), "--noise", "0.1"],
+        out / "collect.log",
+    )
+    print(f"  done in {time.perf_counter() - t:.0f} s")
+
+    t = _stage(2, f"training point_bc for {args.steps} steps on the CPU", args.steps * SECONDS_PER_STEP)
+    _run(
+        [_bin("lerobot-train"), "--policy.type=point_bc", "--policy.device=cpu"]
+        + [f"--policy.point_warmup_steps={warmup}", f"--policy.target_update_period={warmup}"]
+        + [f"--dataset.repo_id=local/{data.name}", f"--dataset.root={data}", f"--output_dir={train}"]
+        + [f"--steps={args.steps}", "--batch_size=64", "--num_workers=0"]
+        + [f"--save_freq={args.steps}", f"--log_freq={max(args.steps // 10, 1)}", "--wandb.enable=false"],
+        out / "train.log",
+    )
+    print(f"  done in {time.perf_counter() - t:.0f} s")
+
+    checkpoint = train / "checkpoints" / "last" / "pretrained_model"
+    t = _stage(3, f"evaluating on {args.eval_episodes} unseen layouts with lerobot-eval", 40)
+    _run(
+        [_bin("lerobot-eval"), f"--policy.path={checkpoint}", "--policy.device=cpu", "--env.type=magical"]
+        + [f"--env.task={TASK}", f"--env.episode_log={evaluation / 'episodes.jsonl'}"]
+        + [f"--eval.n_episodes={args.eval_episodes}", "--eval.batch_size=25", "--eval.use_async_envs=false"]
+        + [f"--output_dir={evaluation}"],
+        out / "eval.log",
+    )
+    overall = json.loads((evaluation / "eval_info.json").read_text())["overall"]
+    episodes = read_episode_log(evaluation / "episodes.jsonl")
+    progress = sum(e["progress"] for e in episodes) / len(episodes)
+    print(f"  done in {time.perf_counter() - t:.0f} s")
+
+    t = _stage(4, "drawing GradCAM++ heatmaps over evaluation frames", 15)
+    from point_lerobot.analysis.heatmaps import heatmap_grid
+
+    png = heatmap_grid(checkpoint, TASK, out / "heatmaps.png")
+    print(f"  done in {time.perf_counter() - t:.0f} s")
+
+    print(f"\nResult on {args.eval_episodes} unseen {TASK} layouts (seeds 1000-{999 + args.eval_episodes}):")
+    print(f"  mean score   {overall['avg_sum_reward']:.3f}   (targets in the goal / targets)")
+    print(f"  success rate {overall['pc_success']:.1f}%")
+    print(f"  progress     {progress:.3f}   (mean closed fraction of the distance to the goal)")
+    print(f"  heatmaps     {png}")
+    print(f"  checkpoint   {checkpoint}")
+    print(f"finished in {(time.perf_counter() - start) / 60:.1f} min")
 
 
 if __name__ == "__main__":

@@ -11,44 +11,56 @@ from dataclasses import dataclass
 import numpy as np
 
 from point_lerobot.envs.magical.expert_geometry import (
+    HOLD,
+    SLOT_MARGIN,
+    TURN_LIMIT,
     Circle,
     Point,
+    choose_slot,
     depth_in_rect,
     fingers_clear_walls,
     forward,
     heading_to,
-    inset,
     inside_arena,
     next_waypoint,
+    pre_grasp_distance,
     segment_distance,
-    slot_candidates,
     to_local,
     wrap,
 )
 from point_lerobot.envs.magical.geom import bounding_radius
-from point_lerobot.envs.magical.physics import ROBOT_RADIUS, Block, encode_action
+from point_lerobot.envs.magical.physics import FINGER_OPEN, ROBOT_RADIUS, Block, encode_action
 from point_lerobot.envs.magical.scoring import block_in_goal
 
 FORWARD, BACKWARD, LEFT, RIGHT, NONE = 1, 2, 1, 2, 0
 TURN_DEADBAND = 0.14
 """Heading error left alone: one turning frame rotates about 0.3 rad, so a smaller error would overshoot."""
 MOVE_CONE = 0.6
-"""Heading error under which the robot drives forward while it turns; above it, it turns in place."""
-HOLD = 0.32
-"""Distance from the robot's centre to a grasped block's centre (measured: 0.30-0.34 for every shape)."""
-PRE_GRASP = 0.5
+NEAR_MOVE_CONE = 0.3
+"""Heading error under which the robot drives forward while it turns; above it, it turns in place.
+Within TURNING_RADIUS of the target the cone narrows, or the robot would circle the target for ever."""
+TURNING_RADIUS = 0.35
+"""Driving forward and turning at once traces a circle this big (0.1 u and 0.3 rad per frame)."""
 GRASP_AHEAD = 0.36
 GRASP_SIDE = 0.08
 """The block is between the fingers when it is this close ahead and this centred (tolerance ~0.1)."""
 HELD_AHEAD, HELD_SIDE = (0.22, 0.45), 0.13
 AT_POSE = 0.08
-SLOT_MARGIN = 0.13
-SLOT_SPACING = 0.3
-"""Slots keep delivered blocks this far apart, so carrying one in does not knock another out."""
 CLEARANCE = 0.05
-CLOSE_FRAMES, RELEASE_FRAMES, BACKOFF_FRAMES = 2, 2, 4
-TIMEOUTS = {"approach": 60, "align": 12, "creep": 14, "carry": 70}
+CLOSE_FRAMES, MAX_RELEASE_FRAMES, BACKOFF_FRAMES, MAX_BACKOFF_FRAMES = 2, 6, 3, 8
+FINGER_SLACK = 0.05
+TIMEOUTS = {"approach": 45, "align": 12, "creep": 14, "carry": 70}
 N_HEADINGS = 24
+CARRY_TURN_COST = 0.3
+"""Cost per radian the robot must turn with the block after grasping, in units of driving distance."""
+SWING_LIMIT = 0.72
+"""A held block whose centre is farther out than this (per axis) would hit the wall if swung around."""
+STUCK_FRAMES = 4
+STUCK_MOTION = 0.015
+"""Frames without moving or turning more than this, in radians or units, before the expert gives up."""
+REPLAN_SHIFT = 0.05
+"""A block pushed this far since the plan was made (by the robot's leading fingers, say) invalidates the
+grasp direction: its pre-grasp pose may now lie in a wall or another block, so the approach re-plans."""
 
 
 @dataclass
@@ -59,6 +71,8 @@ class Plan:
     slot: Point
     approach: float
     """Heading the robot has while it grasps the block."""
+    centres: np.ndarray
+    """Every block's centre when the plan was made, to notice when one has been pushed."""
 
 
 class MatchRegionExpert:
@@ -72,7 +86,7 @@ class MatchRegionExpert:
         self.reset()
 
     def reset(self) -> None:
-        self._phase = "choose"
+        self._go("choose")
         self._plan: Plan | None = None
         self._timer = 0
         self._failures: dict[int, list[float]] = {}
@@ -112,13 +126,25 @@ class MatchRegionExpert:
             action = getattr(self, f"_{self._phase}")()
             if action is not None:
                 self._timer += 1
-                if self._phase in TIMEOUTS and self._timer > TIMEOUTS[self._phase]:
+                if self._phase in TIMEOUTS and (self._timer > TIMEOUTS[self._phase] or self._stuck()):
                     self._fail()
                 return action
         return encode_action(NONE, NONE, False)
 
+    def _stuck(self) -> bool:
+        """True once the robot has stayed put for STUCK_FRAMES frames (pushing at a wall, say)."""
+        pos, heading = self._robot()
+        pose = np.array([*pos, heading])
+        if self._last_pose is not None and np.all(np.abs(pose - self._last_pose) < STUCK_MOTION):
+            self._still += 1
+        else:
+            self._still = 0
+        self._last_pose = pose
+        return self._still >= STUCK_FRAMES
+
     def _go(self, phase: str) -> None:
-        self._phase, self._timer = phase, 0
+        self._phase, self._timer, self._still, self._last_pose = phase, 0, 0, None
+        self._detour: tuple[int, float] | None = None
 
     def _fail(self) -> None:
         """Remember the grasp direction that failed and back off, so the retry comes from elsewhere."""
@@ -130,10 +156,20 @@ class MatchRegionExpert:
         self._go("backoff")
 
     def _steer(self, target: Point, close: bool) -> int:
+        """Turn toward the target, driving forward once roughly facing it.
+
+        A held block swings out HOLD ahead of the robot, so near a wall the robot backs up while it turns.
+        """
         pos, heading = self._robot()
         err = wrap(heading_to(pos, target) - heading)
         turn = LEFT if err > TURN_DEADBAND else RIGHT if err < -TURN_DEADBAND else NONE
-        move = FORWARD if abs(err) < MOVE_CONE else NONE
+        cone = MOVE_CONE if np.linalg.norm(target - pos) > TURNING_RADIUS else NEAR_MOVE_CONE
+        if abs(err) < cone:
+            move = FORWARD
+        elif close and not inside_arena(pos + forward(heading) * HOLD, SWING_LIMIT):
+            move = BACKWARD
+        else:
+            move = NONE
         return encode_action(move, turn, close)
 
     # Phases: each returns an action, or None after switching phase.
@@ -152,12 +188,19 @@ class MatchRegionExpert:
         plan = self._plan
         pos, _ = self._robot()
         block = np.array(plan.block.body.position)
-        pre = block - forward(plan.approach) * self._pre_grasp(block, plan.approach)
+        pre = block - forward(plan.approach) * pre_grasp_distance(block, plan.approach)
         if np.linalg.norm(pos - pre) < AT_POSE:
             self._go("align")
             return None
-        obstacles = self._obstacles(exclude=None)
-        return self._steer(next_waypoint(pos, pre, obstacles), close=False)
+        # A pushed block (the target shoved against a wall, say) moves the pre-grasp pose where the robot
+        # may never reach it; re-plan the grasp direction for the same block, keeping the phase's timer.
+        if np.max(np.linalg.norm(self._centres() - plan.centres, axis=1)) > REPLAN_SHIFT:
+            self._plan = self._plan_for(plan.block, pos)[0]
+            return None
+        if self._too_close(pos, plan.block):
+            return encode_action(BACKWARD, NONE, False)
+        waypoint, self._detour = next_waypoint(pos, pre, self._obstacles(exclude=None), self._detour)
+        return self._steer(waypoint, close=False)
 
     def _align(self) -> int | None:
         pos, heading = self._robot()
@@ -199,28 +242,47 @@ class MatchRegionExpert:
         ):
             self._go("release")
             return None
-        d = plan.slot - pos
-        stop = plan.slot - d / max(float(np.linalg.norm(d)), 1e-9) * HOLD
+        # The held block leads, so its path is the one planned around the other blocks.
         obstacles = self._obstacles(exclude=plan.block)
-        waypoint = next_waypoint(pos, stop, obstacles)
-        if np.linalg.norm(waypoint - stop) < 1e-9:
-            waypoint = plan.slot
+        waypoint, self._detour = next_waypoint(block, plan.slot, obstacles, self._detour)
         return self._steer(waypoint, close=True)
 
     def _release(self) -> int | None:
-        if self._timer >= RELEASE_FRAMES:
+        """Open fully before moving: the fingers' friction would drag a half-released block back out."""
+        angles = self._world.robot.finger_angles()
+        if all(abs(a) > FINGER_OPEN - FINGER_SLACK for a in angles) or self._timer >= MAX_RELEASE_FRAMES:
             self._plan = None
             self._go("backoff")
             return None
         return encode_action(NONE, NONE, False)
 
     def _backoff(self) -> int | None:
-        if self._timer >= BACKOFF_FRAMES:
+        """Reverse a few frames, and on until no block is right in front (so turning will not sweep it)."""
+        pos, _ = self._robot()
+        if self._timer >= MAX_BACKOFF_FRAMES or (
+            self._timer >= BACKOFF_FRAMES and not self._too_close(pos, exclude=None)
+        ):
             self._go("choose")
             return None
         return encode_action(BACKWARD, NONE, False)
 
     # Planning.
+
+    def _too_close(self, pos: Point, exclude: Block | None) -> bool:
+        """Whether a delivered block (other than `exclude`) sits in front of the robot, where turning would
+        sweep it out of the goal."""
+        _, heading = self._robot()
+        for b in self._world.blocks:
+            if b is exclude or not block_in_goal(b, self._goal):
+                continue
+            x, y = to_local(np.array(b.body.position), pos, heading)
+            if y > 0 and math.hypot(x, y) < ROBOT_RADIUS + CLEARANCE + bounding_radius(b.shape):
+                return True
+        return False
+
+    def _centres(self) -> np.ndarray:
+        """Every block's centre, in world order (as `Plan.centres` stores them)."""
+        return np.array([b.body.position for b in self._world.blocks])
 
     def _obstacles(self, exclude: Block | None) -> list[Circle]:
         """Every block as a circle the robot's centre keeps out of; delivered blocks get a wider berth."""
@@ -228,66 +290,43 @@ class MatchRegionExpert:
         for b in self._world.blocks:
             if b is exclude:
                 continue
-            r = ROBOT_RADIUS + bounding_radius(b.shape) + CLEARANCE
-            if block_in_goal(b, self._goal):
-                r += CLEARANCE
+            reach = ROBOT_RADIUS + CLEARANCE if block_in_goal(b, self._goal) else ROBOT_RADIUS
+            r = reach + bounding_radius(b.shape) + CLEARANCE
             x, y = b.body.position
             out.append((float(x), float(y), r))
         return out
 
-    def _pre_grasp(self, block: Point, heading: float) -> float:
-        """Distance of the pre-grasp pose from the block, shortened where a wall is behind it."""
-        f = forward(heading)
-        for dist in np.linspace(PRE_GRASP, HOLD + 0.06, 6):
-            if inside_arena(block - f * dist):
-                return float(dist)
-        return HOLD + 0.06
-
     def _plan_for(self, block: Block, pos: Point) -> tuple[Plan, float]:
         """The cheapest grasp direction and slot for a block, with the cost of doing it."""
         centre = np.array(block.body.position)
-        slot = self._slot_for(centre, block)
-        others = [b for b in self._world.blocks if b is not block]
+        occupied = [np.array(b.body.position) for b in self._world.blocks if b is not block]
+        slot = choose_slot(self._goal, centre, occupied)
         failed = self._failures.get(self._world.blocks.index(block), [])
         offset = float(self._rng.uniform(0, 2 * math.pi / N_HEADINGS)) if failed else 0.0
         best, best_cost = 0.0, math.inf
         for k in range(N_HEADINGS):
             heading = wrap(offset + 2 * math.pi * k / N_HEADINGS)
-            cost = self._grasp_cost(centre, heading, slot, pos, others)
+            cost = self._grasp_cost(block, heading, slot, pos)
             cost += sum(2.0 * max(0.0, 1.0 - abs(wrap(heading - h)) / 0.8) for h in failed)
             if cost < best_cost:
                 best, best_cost = heading, cost
-        return Plan(block, slot, best), best_cost + float(np.linalg.norm(slot - centre))
+        return Plan(block, slot, best, self._centres()), best_cost + float(np.linalg.norm(slot - centre))
 
-    def _grasp_cost(
-        self, centre: Point, heading: float, slot: Point, pos: Point, others: list[Block]
-    ) -> float:
+    def _grasp_cost(self, block: Block, heading: float, slot: Point, pos: Point) -> float:
+        """Driving distance to the pre-grasp pose plus the turn left to carry, with penalties for poses
+        where a wall or another block is in the way."""
+        centre = np.array(block.body.position)
         f = forward(heading)
         grasp = centre - f * HOLD
-        pre = centre - f * self._pre_grasp(centre, heading)
+        pre = centre - f * pre_grasp_distance(centre, heading)
         cost = float(np.linalg.norm(pre - pos))
         if not inside_arena(grasp) or not fingers_clear_walls(grasp, heading):
             cost += 10.0
-        for b in others:
-            c, r = np.array(b.body.position), ROBOT_RADIUS + bounding_radius(b.shape) + 0.02
-            if segment_distance(pre, grasp + f * 0.1, c) < r:
+        if not inside_arena(pre, TURN_LIMIT):
+            cost += 3.0
+        for x, y, r in self._obstacles(exclude=block):
+            if segment_distance(pre, grasp + f * 0.1, np.array([x, y])) < r:
                 cost += 5.0
         carry = heading_to(centre, slot)
-        cost += 0.15 * abs(wrap(carry - heading))
+        cost += CARRY_TURN_COST * abs(wrap(carry - heading))
         return cost
-
-    def _slot_for(self, centre: Point, block: Block) -> Point:
-        """The free spot of the goal nearest the block, at least SLOT_SPACING from blocks already there."""
-        inner = inset(self._goal, SLOT_MARGIN)
-        occupied = [
-            np.array(b.body.position)
-            for b in self._world.blocks
-            if b is not block and depth_in_rect(np.array(b.body.position), self._goal) > -0.1
-        ]
-        best, best_cost = None, math.inf
-        for s in slot_candidates(inner, 7):
-            gap = min((float(np.linalg.norm(s - o)) for o in occupied), default=math.inf)
-            cost = float(np.linalg.norm(s - centre)) + (10.0 - gap if gap < SLOT_SPACING else 0.0)
-            if cost < best_cost:
-                best, best_cost = s, cost
-        return best
