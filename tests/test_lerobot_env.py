@@ -1,8 +1,10 @@
 """The env as LeRobot's factory, observation preprocessing and eval loop see it."""
 
+import json
 import subprocess
 import sys
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from lerobot.envs.configs import EnvConfig
@@ -89,3 +91,16 @@ def test_episode_log_keeps_each_finished_episode_with_its_seed_and_progress(tmp_
         ("MR-T1-v0", 1001, 120),
     ]
     assert all(r["score"] == 0.0 and r["progress"] == 0.0 and r["is_success"] is False for r in records)
+
+
+def test_layout_seeds_replay_chosen_layouts_under_evaluation_seeds(tmp_path):
+    seeds_file = tmp_path / "seeds.json"
+    seeds_file.write_text(json.dumps([100_000, 101_000]))
+    vec = make_env(MagicalEnv(task="MR-T1D-v0", layout_seeds=str(seeds_file)), n_envs=2)["MR-T1D-v0"][0]
+    obs, _ = vec.reset(seed=[1000, 1001])
+    direct = gym.make("gym_magical/MR-T1D-v0")
+    for i, seed in enumerate([100_000, 101_000]):
+        expected, _ = direct.reset(seed=seed)
+        assert np.array_equal(obs["pixels"][i], expected["pixels"])
+    with pytest.raises(ValueError, match="seed 1002 has no layout"):
+        vec.reset(seed=[1001, 1002])

@@ -12,18 +12,21 @@ from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_IMAGE, OBS_IMAGES, OBS_STATE
 
 from point_lerobot.envs.episode_log import EpisodeLog
+from point_lerobot.envs.layout_seeds import LayoutSeeds, read_seeds
 from point_lerobot.envs.magical.env import VIEWS
 from point_lerobot.envs.magical.physics import FPS
 from point_lerobot.envs.magical.tasks import MAX_DISTRACTORS, NAMESPACE, check_task
 
 
 def _vector_env(
-    gym_id: str, n_envs: int, use_async: bool, kwargs: dict, episode_log: str | None
+    gym_id: str, n_envs: int, use_async: bool, kwargs: dict, episode_log: str | None, seeds: list[int] | None
 ) -> gym.vector.VectorEnv:
     def make_one():
         import point_lerobot  # noqa: F401  (registers the ids inside forkserver workers)
 
         env = gym.make(gym_id, disable_env_checker=True, **kwargs)
+        if seeds:
+            env = LayoutSeeds(env, seeds)
         return EpisodeLog(env, episode_log, gym_id.split("/")[-1]) if episode_log else env
 
     if use_async and n_envs > 1:
@@ -46,6 +49,8 @@ class MagicalEnv(EnvConfig):
         render_size: side of the frames `render()` gives for eval videos.
         episode_log: a JSON-lines file that gets each finished episode's task, seed, steps, final score
             and `progress` (LeRobot's eval loop keeps only rewards and success).
+        layout_seeds: a JSON file with a list of layout seeds; evaluation episode i (seed 1000 + i) then
+            plays the layout of the i-th seed, e.g. a dataset's training layouts.
     """
 
     task: str | None = "MR-T1-v0"
@@ -55,6 +60,7 @@ class MagicalEnv(EnvConfig):
     n_distractors: int | None = None
     render_size: int = 256
     episode_log: str | None = None
+    layout_seeds: str | None = None
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
@@ -98,10 +104,11 @@ class MagicalEnv(EnvConfig):
         self, n_envs: int, use_async_envs: bool = False
     ) -> dict[str, dict[int, gym.vector.VectorEnv]]:
         """{task: {0: vector env}}: one suite per task, so results are reported per task."""
+        seeds = read_seeds(self.layout_seeds) if self.layout_seeds else None
         return {
             task: {
                 0: _vector_env(
-                    f"{NAMESPACE}/{task}", n_envs, use_async_envs, self.gym_kwargs, self.episode_log
+                    f"{NAMESPACE}/{task}", n_envs, use_async_envs, self.gym_kwargs, self.episode_log, seeds
                 )
             }
             for task in self.tasks
