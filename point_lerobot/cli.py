@@ -64,4 +64,6 @@ def main(argv: list[str] | None = None) -> None:
         print(f"error: lerobot-{command} is not installed next to {sys.executable}", file=sys.stderr)
         sys.exit(2)
     print(" ".join([f"lerobot-{command}", *flags]), file=sys.stderr, flush=True)
+    # OpenMP threads spin-wait by default; on a small shared CPU that made training steps 20x slower.
+    os.environ.setdefault("OMP_NUM_THREADS", str(os.cpu_count() or 1))
     os.execv(program, [program, *flags])
