@@ -104,3 +104,17 @@ def test_layout_seeds_replay_chosen_layouts_under_evaluation_seeds(tmp_path):
         assert np.array_equal(obs["pixels"][i], expected["pixels"])
     with pytest.raises(ValueError, match="seed 1002 has no layout"):
         vec.reset(seed=[1001, 1002])
+
+
+def test_async_vector_env_answers_lerobots_attribute_checks():
+    vec = make_env(MagicalEnv(task="MR-T1D-v0"), n_envs=2, use_async_envs=True)["MR-T1D-v0"][0]
+    try:
+        vec.reset(seed=[1000, 1001])
+        assert (
+            vec.call("task_description")[0]
+            == "push the green block into the green region, leaving the other blocks out"
+        )
+        assert vec.call("task") == ("MR-T1D-v0", "MR-T1D-v0")
+        vec.step(np.zeros((2, 1), dtype=np.float32))
+    finally:
+        vec.close()

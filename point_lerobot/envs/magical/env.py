@@ -11,7 +11,7 @@ from point_lerobot.envs.magical.layout import Layout, sample_layout
 from point_lerobot.envs.magical.physics import FPS, N_ACTIONS, World
 from point_lerobot.envs.magical.render import Renderer
 from point_lerobot.envs.magical.scoring import Scorer
-from point_lerobot.envs.magical.tasks import MAX_DISTRACTORS
+from point_lerobot.envs.magical.tasks import MAX_DISTRACTORS, task_description
 
 VIEWS = ("allo", "ego", "both")
 MIN_IMAGE_SIZE = 16
@@ -91,6 +91,16 @@ class MatchRegionEnv(gym.Env):
         self._big = Renderer(render_size)
         self.layout: Layout | None = None
         self.world: World | None = None
+
+    @property
+    def task_description(self) -> str:
+        """LeRobot's eval loop reads `task_description` and `task` from every env (an AsyncVectorEnv worker
+        that lacks them shuts down)."""
+        return task_description(self.n_targets, self.n_distractors)
+
+    @property
+    def task(self) -> str:
+        return self.spec.id.split("/")[-1] if self.spec is not None else "MatchRegion"
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

@@ -21,6 +21,14 @@ TASKS: dict[str, TaskSpec] = {
 """TX: X green targets; D: one distractor block of another colour. T3 needs a longer limit (MAGICAL.md)."""
 
 
+def task_description(n_targets: int, n_distractors: int) -> str:
+    """The language instruction LeRobot stores with each frame and hands to language-conditioned policies."""
+    blocks = "the green block" if n_targets == 1 else "every green block"
+    return f"push {blocks} into the green region" + (
+        ", leaving the other blocks out" if n_distractors else ""
+    )
+
+
 def check_task(task: str) -> TaskSpec:
     if task not in TASKS:
         raise ValueError(f"unknown MatchRegion task {task!r}; known tasks: {', '.join(TASKS)}")
