@@ -10,6 +10,7 @@ import argparse
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 import time
@@ -102,9 +103,12 @@ def main() -> None:
                     cmd += [f"--dataset.repo_id=local/{root.name}", f"--dataset.root={root}"]
                     cmd += [f"--steps={args.steps}", f"--batch_size={args.batch_size}", "--num_workers=0"]
                     cmd += [f"--save_freq={args.steps}", "--log_freq=100", f"--output_dir={run_dir}"]
-                    text = _run(cmd, args.out / f"train_{name}.log") if not run_dir.exists() else ""
-                    train_s = time.perf_counter() - start
                     checkpoint = run_dir / "checkpoints" / "last" / "pretrained_model"
+                    if not checkpoint.exists():  # a run that was cut off starts again
+                        shutil.rmtree(run_dir, ignore_errors=True)
+                        _run(cmd, args.out / f"train_{name}.log")
+                    text = (args.out / f"train_{name}.log").read_text()
+                    train_s = time.perf_counter() - start
                     common = {"task": task, "demos": demos, "regularizer": reg, "seed": seed}
                     common |= {"steps": args.steps, "batch_size": args.batch_size}
                     curve = [(_steps(s), float(a)) for s, a in LOG_LINE.findall(text)]
