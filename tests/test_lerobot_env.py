@@ -118,3 +118,12 @@ def test_async_vector_env_answers_lerobots_attribute_checks():
         vec.step(np.zeros((2, 1), dtype=np.float32))
     finally:
         vec.close()
+
+
+def test_episode_log_skips_the_episodes_a_vector_env_autoresets_into(tmp_path):
+    log = tmp_path / "episodes.jsonl"
+    vec = make_env(MagicalEnv(task="MR-T1-v0", episode_log=str(log)), n_envs=1)["MR-T1-v0"][0]
+    vec.reset(seed=[1000])
+    for _ in range(2 * 120):  # the seeded episode, then one the vector env starts on its own
+        vec.step(np.zeros((1, 1), dtype=np.float32))
+    assert [r["seed"] for r in read_episode_log(log)] == [1000]

@@ -11,7 +11,11 @@ FIELDS = ("score", "is_success", "progress", "n_distractors_in", "magical_score"
 
 
 class EpisodeLog(gym.Wrapper):
-    """Appends one JSON line per finished episode: task, seed, steps and the final info's metrics."""
+    """Appends one JSON line per finished seeded episode: task, seed, steps and the final info's metrics.
+
+    Only episodes started with an explicit seed are logged, as LeRobot counts them: the episodes a vector
+    env autoresets into while the rest of its batch finishes are not part of the evaluation.
+    """
 
     def __init__(self, env: gym.Env, path: str | Path, task: str):
         super().__init__(env)
@@ -22,7 +26,7 @@ class EpisodeLog(gym.Wrapper):
         self._open = False
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        self._seed, self._steps, self._open = seed, 0, True
+        self._seed, self._steps, self._open = seed, 0, seed is not None
         return self.env.reset(seed=seed, options=options)
 
     def step(self, action):
