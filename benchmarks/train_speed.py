@@ -1,5 +1,6 @@
-"""Time one `point_bc` training step (forward, backward, optimizer step, update hook) with regularizer
-none and point in the same run, so the POINT/vanilla ratio is measured on the same machine and load.
+"""Time one `point_bc` training step (forward, backward, optimizer step, update hook) for every
+regularizer setting in the same run: none, point and the paper's six baselines, so the ratios to vanilla
+are measured on the same machine and load.
 
     OMP_NUM_THREADS=2 .venv/bin/python benchmarks/train_speed.py [--steps 10] [--batch-size 128]
 
@@ -9,6 +10,8 @@ Set OMP_NUM_THREADS: unset, OpenMP's spinning workers made steps 2-4x slower (an
 Prints one JSON line per figure (medians over the timed steps). "point_cold" computes every target map;
 "point_cached" finds every frame's map cached; "point_expected" mixes the two by the cache's miss rate
 for a dataset of --frames frames (8,435: the 200-demo MR-T1D probe) at the default target period.
+"oreo_pretrain" is a step of OREO's first `oreo_pretrain_steps` (VQ-VAE update plus plain BC); "oreo"
+a step after them (code maps plus BC over `oreo_masks` masks).
 """
 
 import argparse
@@ -23,12 +26,27 @@ from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.utils.constants import ACTION, OBS_IMAGE
 from lerobot_policy_point_bc import PointBCConfig, PointBCPolicy
 
+# name -> (regularizer, config overrides); every regularizer engaged from the first timed step.
+VARIANTS: dict[str, tuple[str, dict]] = {
+    "none": ("none", {}),
+    "point_cold": ("point", {}),
+    "point_cached": ("point", {}),
+    "dropout": ("dropout", {}),
+    "crop": ("crop", {}),
+    "cutout": ("cutout", {}),
+    "mixreg": ("mixreg", {}),
+    "oreo_pretrain": ("oreo", {"oreo_pretrain_steps": 10**9}),
+    "oreo": ("oreo", {"oreo_pretrain_steps": 0}),
+    "clop": ("clop", {}),
+}
 
-def make_policy(regularizer: str, image_size: int) -> PointBCPolicy:
+
+def make_policy(regularizer: str, image_size: int, **overrides) -> PointBCPolicy:
     config = PointBCConfig(
         device="cpu",
         regularizer=regularizer,
         point_warmup_steps=0,
+        **overrides,
         input_features={OBS_IMAGE: PolicyFeature(FeatureType.VISUAL, (3, image_size, image_size))},
         output_features={ACTION: PolicyFeature(FeatureType.ACTION, (1,))},
     )
@@ -60,10 +78,10 @@ def main() -> None:
     torch.manual_seed(0)
     b, s = args.batch_size, args.image_size
     batch = {OBS_IMAGE: torch.rand(b, 3, s, s), ACTION: torch.randint(0, 18, (b,)).float()}
+    cached = {**batch, "index": torch.arange(b)}  # without `index` (point_cold) POINT has no cache
     runs = {
-        "none": (make_policy("none", s), batch),
-        "point_cold": (make_policy("point", s), batch),  # no `index` key: no cache
-        "point_cached": (make_policy("point", s), {**batch, "index": torch.arange(b)}),
+        name: (make_policy(regularizer, s, **overrides), cached if name == "point_cached" else batch)
+        for name, (regularizer, overrides) in VARIANTS.items()
     }
     common = {
         "batch_size": b,
@@ -92,9 +110,12 @@ def main() -> None:
             "unit": "samples/s",
         }
         print(json.dumps({**rate, **common}))
-    for name in ("point_cold", "point_cached"):
+    for name in runs:
+        if name == "none":
+            continue
         ratio = {"figure": f"step_time_ratio/{name}_vs_none", "value": round(ms[name] / ms["none"], 3)}
-        print(json.dumps({**ratio, "target": 1.35, **common}))
+        target = {"target": 1.35} if name.startswith("point") else {}  # issue 4's bound on POINT's cost
+        print(json.dumps({**ratio, **target, **common}))
     # A frame's first draw in a target period misses the cache: with uniform draws, N (1 - e^(-KB/N))
     # misses among the K * B samples of a period (K = target_update_period, N = --frames).
     draws = PointBCConfig.target_update_period * b

@@ -4,6 +4,7 @@ import dataclasses
 
 import pytest
 import torch
+import torch.nn.functional as F  # noqa: N812
 from lerobot.configs import PreTrainedConfig
 from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.utils.constants import ACTION, OBS_IMAGE, OBS_IMAGES, OBS_STATE
@@ -94,18 +95,78 @@ def test_encoder_size_follows_the_image_size():
     assert sum(p.numel() for p in at_64.encoders.parameters()) == 622_144  # POINT.md's count
 
 
+# Settings under which every regularizer is fully engaged from the second training step on.
+ENGAGED = {"oreo": {"oreo_pretrain_steps": 1, "oreo_codes": 16, "oreo_masks": 2}}
+
+
+def engaged_config(regularizer: str, cameras=(OBS_IMAGE,), **overrides) -> PointBCConfig:
+    return make_config(cameras, regularizer=regularizer, **{**ENGAGED.get(regularizer, {}), **overrides})
+
+
 @pytest.mark.parametrize("regularizer", sorted(REGULARIZERS))
 def test_every_registered_regularizer_trains(regularizer):
-    config = make_config(regularizer=regularizer)
+    config = engaged_config(regularizer)
     policy = PointBCPolicy(config)
     optimizer = config.get_optimizer_preset().build(policy.get_optim_params())
-    before = [p.detach().clone() for p in policy.model.parameters()]
-    logs = train_step(policy, make_batch(config, batch_size=6), optimizer)
-    assert all(torch.isfinite(torch.tensor(v)) for v in logs.values())
-    assert any(not torch.equal(b, p) for b, p in zip(before, policy.model.parameters(), strict=True))
-    # The BC loss never leaves gradients on the regularizer's own parts (D, target): they would
-    # distort LeRobot's gradient clipping over policy.parameters().
-    assert all(p.grad is None for p in policy.regularizer.parameters())
+    for seed in range(2):
+        before = [p.detach().clone() for p in policy.model.parameters()]
+        logs = train_step(policy, make_batch(config, batch_size=6, seed=seed), optimizer)
+        assert all(torch.isfinite(torch.tensor(v)) for v in logs.values())
+        assert any(not torch.equal(b, p) for b, p in zip(before, policy.model.parameters(), strict=True))
+        # The BC loss never leaves gradients on the regularizer's own parts (D, target, VQ-VAE): they
+        # would distort LeRobot's gradient clipping over policy.parameters().
+        assert all(p.grad is None for p in policy.regularizer.parameters())
+
+
+@pytest.mark.parametrize("regularizer", sorted(REGULARIZERS))
+def test_every_registered_regularizer_acts_only_in_training(regularizer):
+    config = engaged_config(regularizer, (TOP, WRIST))
+    policy = PointBCPolicy(config)
+    optimizer = config.get_optimizer_preset().build(policy.get_optim_params())
+    train_step(policy, make_batch(config, batch_size=4), optimizer)
+    policy.eval()
+    batch = make_batch(config, batch_size=5, seed=1)
+    logits, _ = policy.model({key: batch[key] for key in (TOP, WRIST)}, batch[OBS_STATE])
+    loss, logs = policy.forward(batch)
+    assert torch.allclose(loss, F.cross_entropy(logits, batch[ACTION].long())) and logs["reg_loss"] == 0.0
+    assert torch.equal(policy.select_action(batch), logits.argmax(1).float()[:, None])
+
+
+@pytest.mark.parametrize("regularizer", sorted(set(REGULARIZERS) - {"mixreg"}))
+def test_every_per_camera_regularizer_leaves_cameras_outside_point_cameras_alone(regularizer):
+    """mixreg is left out: it mixes whole observations, all cameras with one weight."""
+    config = engaged_config(regularizer, (TOP, WRIST), point_cameras=["top"])
+    policy = PointBCPolicy(config)
+    optimizer = config.get_optimizer_preset().build(policy.get_optim_params())
+    for seed in range(2):  # OREO pre-trains on the first step and masks from the second
+        train_step(policy, make_batch(config, batch_size=4, seed=seed), optimizer)
+    reg, batch = policy.regularizer.train(), make_batch(config, batch_size=4, seed=2)
+    images = reg.augment({key: batch[key] for key in (TOP, WRIST)})
+    assert torch.equal(images[WRIST], batch[WRIST])
+    fmap = torch.rand(4, 32, 4, 4)
+    out = reg.feature_map(WRIST, fmap)
+    assert torch.equal(out, fmap.repeat(out.shape[0] // 4, 1, 1, 1))
+    if regularizer not in ("none", "point"):  # the named camera is regularised
+        top = reg.feature_map(TOP, fmap)
+        changed_map = not torch.equal(top, fmap.repeat(top.shape[0] // 4, 1, 1, 1))
+        assert changed_map or not torch.equal(images[TOP], batch[TOP])
+
+
+@pytest.mark.parametrize("regularizer", sorted(REGULARIZERS))
+def test_every_registered_regularizer_survives_save_and_load(regularizer, tmp_path):
+    config = engaged_config(regularizer, (TOP, WRIST))
+    policy = PointBCPolicy(config)
+    optimizer = config.get_optimizer_preset().build(policy.get_optim_params())
+    for seed in range(2):
+        train_step(policy, make_batch(config, batch_size=4, seed=seed), optimizer)
+    policy.save_pretrained(tmp_path)
+    loaded = PointBCPolicy.from_pretrained(tmp_path)
+    assert loaded.config.regularizer == regularizer
+    state, loaded_state = policy.state_dict(), loaded.state_dict()
+    assert list(state) == list(loaded_state)
+    assert all(torch.equal(state[name], loaded_state[name]) for name in state)  # VQ-VAE, D, target
+    loaded_opt = config.get_optimizer_preset().build(loaded.get_optim_params())
+    assert torch.isfinite(torch.tensor(train_step(loaded, make_batch(config, seed=3), loaded_opt)["bc_loss"]))
 
 
 def test_point_cameras_limits_the_penalty_to_the_named_camera():

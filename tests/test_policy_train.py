@@ -14,6 +14,7 @@ import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.policies.factory import make_policy, make_policy_config, make_pre_post_processors
 from lerobot.utils.constants import ACTION, OBS_IMAGE, OBS_STATE
+from lerobot_policy_point_bc.regularizers import REGULARIZERS
 
 FEATURES = {
     OBS_IMAGE: {"dtype": "image", "shape": (64, 64, 3), "names": ["height", "width", "channels"]},
@@ -52,17 +53,26 @@ def dataset_root(tmp_path_factory) -> Path:
     return root
 
 
-def test_lerobot_factories_build_and_train_point_bc(dataset_root):
-    train_two_steps_and_act(LeRobotDataset("local/tiny", root=dataset_root))
+# Tiny settings under which every regularizer engages within two or three training steps.
+ENGAGED = {"point": {"point_warmup_steps": 0}, "oreo": {"oreo_pretrain_steps": 1, "oreo_masks": 2}}
+
+
+@pytest.mark.parametrize("regularizer", sorted(REGULARIZERS))
+def test_lerobot_factories_build_and_train_point_bc(dataset_root, regularizer):
+    ds = LeRobotDataset("local/tiny", root=dataset_root)
+    logs = train_two_steps_and_act(ds, regularizer=regularizer, **ENGAGED.get(regularizer, {}))
+    assert ("disc_acc" in logs) == (regularizer == "point")
 
 
 def test_point_bc_trains_on_a_dataset_from_the_scripted_collector(scripted_run):
     """The collector's schema: int64 action ids and extra per-frame columns the policy must ignore."""
-    train_two_steps_and_act(LeRobotDataset("local/test", root=scripted_run["root"], video_backend="pyav"))
+    ds = LeRobotDataset("local/test", root=scripted_run["root"], video_backend="pyav")
+    assert "disc_acc" in train_two_steps_and_act(ds)
 
 
-def train_two_steps_and_act(ds: LeRobotDataset) -> None:
-    config = make_policy_config("point_bc", device="cpu", point_warmup_steps=0)
+def train_two_steps_and_act(ds: LeRobotDataset, **overrides) -> dict[str, float]:
+    """Two training steps and one action through LeRobot's factories; -> the last step's logs."""
+    config = make_policy_config("point_bc", device="cpu", **{"point_warmup_steps": 0, **overrides})
     policy = make_policy(config, ds_meta=ds.meta)
     preprocessor, postprocessor = make_pre_post_processors(config, dataset_stats=ds.meta.stats)
     optimizer = config.get_optimizer_preset().build(policy.get_optim_params())
@@ -74,10 +84,11 @@ def train_two_steps_and_act(ds: LeRobotDataset) -> None:
         optimizer.step()
         optimizer.zero_grad()
         policy.update()
-    assert torch.isfinite(loss) and "disc_acc" in logs
+    assert torch.isfinite(loss)
     frame = {k: v[None] if isinstance(v, torch.Tensor) else v for k, v in ds[0].items()}
     action = postprocessor(policy.select_action(preprocessor(frame)))
     assert action.shape == (1, 1) and 0 <= action.item() < 18
+    return logs
 
 
 def test_lerobot_factories_refuse_a_head_smaller_than_the_dataset(dataset_root):
@@ -136,3 +147,35 @@ def test_lerobot_train_then_lerobot_eval(dataset_root, tmp_path):
     assert evaluation.returncode == 0, evaluation.stderr[-3000:]
     info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
     assert info["overall"]["n_episodes"] == 1 and 0.0 <= info["overall"]["pc_success"] <= 100.0
+
+
+# The log line a regularizer's own training prints once it has engaged (none: the plain BC loss).
+ENGAGED_LOG = {"point": "disc_acc", "oreo": "vq_loss"}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("regularizer", sorted(REGULARIZERS))
+def test_lerobot_train_runs_every_regularizer(dataset_root, tmp_path, regularizer):
+    """`lerobot-train --policy.regularizer=NAME` from a fresh dataset, OREO's pre-training included."""
+    out = tmp_path / "train"
+    train = run_cli(
+        "lerobot-train",
+        [
+            "--policy.type=point_bc",
+            f"--policy.regularizer={regularizer}",
+            "--dataset.repo_id=local/tiny",
+            f"--dataset.root={dataset_root}",
+            "--steps=3",
+            "--batch_size=4",
+            "--policy.device=cpu",
+            "--num_workers=0",
+            "--log_freq=1",
+            "--save_freq=3",
+            "--policy.point_warmup_steps=1",
+            "--policy.oreo_pretrain_steps=1",
+            f"--output_dir={out}",
+        ],
+    )
+    assert train.returncode == 0, train.stderr[-3000:]
+    assert ENGAGED_LOG.get(regularizer, "bc_loss") in train.stdout + train.stderr
+    assert (out / "checkpoints" / "last" / "pretrained_model" / "model.safetensors").exists()

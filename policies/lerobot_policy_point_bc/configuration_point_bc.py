@@ -9,6 +9,7 @@ from lerobot.optim import AdamConfig
 from .regularizers import REGULARIZERS
 
 GRADCAM_CLASSES = ("predicted", "expert")
+AT_LEAST_ONE = ("n_actions", "feature_dim", "point_sample_n", "point_embed_dim", "target_update_period")
 
 
 @PreTrainedConfig.register_subclass("point_bc")
@@ -27,7 +28,9 @@ class PointBCConfig(PreTrainedConfig):
         feature_dim: Size of each camera's IMPALA feature.
         normalization_mapping: Normalization mode per feature type. Images arrive as float in [0, 1]
             and IMPALA expects that range (identity); states are standardised; actions are ids (identity).
-        regularizer: Name in `regularizers.REGULARIZERS`: "none" (vanilla BC) or "point".
+        regularizer: Name in `regularizers.REGULARIZERS`: "none" (vanilla BC), "point", or one of the
+            paper's baselines "dropout", "crop", "cutout", "mixreg", "oreo", "clop". Every one acts in
+            training only; evaluation runs the plain model.
         point_lambda: Weight of the position penalty mean(log D(p_i, f_i)) (paper: 1.0 on MAGICAL, 0.1
             elsewhere).
         point_sample_n: Points drawn from each image's GradCAM++ map per step.
@@ -44,9 +47,22 @@ class PointBCConfig(PreTrainedConfig):
         point_temperature: Points are drawn with probability proportional to map ** (1 / temperature)
             (*open*); 1.0 uses the normalised map as it is.
         point_cameras: Image keys or camera names (`top` for `observation.images.top`) that are
-            regularised; empty means all.
+            regularised, by POINT and by the per-camera baselines (all but mixreg, which mixes whole
+            observations); empty means all.
         point_cache_maps: Reuse each frame's target map, keyed by the batch's dataset `index`, until the
             next target copy. Turn it off when the dataset applies random image transforms.
+        dropout_p: Dropout probability on the flattened last-stage features ("dropout").
+        crop_pad: Replicate padding, so the largest shift, of the random crop ("crop").
+        cutout_size: Side in pixels of the square hole ("cutout").
+        mixreg_alpha: Both parameters of the Beta distribution of the mixing weights ("mixreg").
+        clop_alpha: Probability that a position swaps with a random neighbour ("clop").
+        oreo_codes: Codebook size of OREO's VQ-VAE ("oreo").
+        oreo_code_dim: Size of each VQ-VAE code.
+        oreo_commitment: Weight of the VQ-VAE's commitment loss.
+        oreo_pretrain_steps: Training steps of the VQ-VAE, the first ones of the run, on the trainer's
+            batches with its own Adam; the policy does plain BC meanwhile and the masks start after.
+        oreo_masks: Random code masks per sample whose BC losses are averaged.
+        oreo_lr: Learning rate of the VQ-VAE's Adam.
         optimizer_lr: Adam learning rate of the BC model.
         optimizer_weight_decay: Adam weight decay of the BC model.
         push_to_hub: Upload the policy when training ends; off, so local runs need no Hub repo id.
@@ -86,6 +102,23 @@ class PointBCConfig(PreTrainedConfig):
     point_cameras: list[str] = field(default_factory=list)
     point_cache_maps: bool = True
 
+    # Baselines (the paper's Table 1), with the settings of their public code.
+    dropout_p: float = 0.5
+    crop_pad: int = 4
+    # DeVries & Taylor's CIFAR-10 hole (16 px of 32); on 64 px frames it hides up to 1/16 of the image.
+    cutout_size: int = 16
+    mixreg_alpha: float = 0.2
+    # CLOP's configs use 0.3-0.9; 0.5 is in the middle.
+    clop_alpha: float = 0.5
+    oreo_codes: int = 512
+    oreo_code_dim: int = 64
+    oreo_commitment: float = 0.25
+    # OREO's code pre-trains for 1000 epochs before BC; here the VQ-VAE shares the run for as long as
+    # POINT's warm-up (128k frames at batch 128), so both start regularising at the same step.
+    oreo_pretrain_steps: int = 1000
+    oreo_masks: int = 5  # OREO's --num_mask
+    oreo_lr: float = 3e-4
+
     # Training preset (the paper's Adam; the discriminator has its own, built by the policy).
     optimizer_lr: float = 3e-4
     optimizer_weight_decay: float = 1e-4
@@ -103,14 +136,21 @@ class PointBCConfig(PreTrainedConfig):
             raise ValueError(
                 f"`gradcam_class` must be one of {list(GRADCAM_CLASSES)}. Got '{self.gradcam_class}'."
             )
-        for name in ("n_actions", "feature_dim", "point_sample_n", "point_embed_dim", "target_update_period"):
+        for name in (*AT_LEAST_ONE, "cutout_size", "oreo_codes", "oreo_code_dim", "oreo_masks"):
             if getattr(self, name) < 1:
                 raise ValueError(f"`{name}` must be at least 1. Got {getattr(self, name)}.")
-        for name in ("point_disc_repeat", "point_warmup_steps"):
+        for name in ("point_disc_repeat", "point_warmup_steps", "crop_pad", "oreo_pretrain_steps"):
             if getattr(self, name) < 0:
                 raise ValueError(f"`{name}` must be >= 0. Got {getattr(self, name)}.")
-        if self.point_temperature <= 0:
-            raise ValueError(f"`point_temperature` must be > 0. Got {self.point_temperature}.")
+        for name in ("point_temperature", "mixreg_alpha", "oreo_lr"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"`{name}` must be > 0. Got {getattr(self, name)}.")
+        if not 0 <= self.dropout_p < 1:
+            raise ValueError(f"`dropout_p` must be in [0, 1). Got {self.dropout_p}.")
+        if not 0 <= self.clop_alpha <= 1:
+            raise ValueError(f"`clop_alpha` must be in [0, 1]. Got {self.clop_alpha}.")
+        if self.oreo_commitment < 0:
+            raise ValueError(f"`oreo_commitment` must be >= 0. Got {self.oreo_commitment}.")
 
     def get_optimizer_preset(self) -> AdamConfig:
         return AdamConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay)

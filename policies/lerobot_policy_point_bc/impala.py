@@ -38,6 +38,14 @@ class ConvSequence(nn.Sequential):
         )
 
 
+def impala_stages(in_channels: int) -> nn.Sequential:
+    """The three IMPALA stages (16, 32, 32 channels): (B, C, H, W) -> (B, 32, h, w) before the last ReLU."""
+    channels = (in_channels, *IMPALA_CHANNELS)
+    return nn.Sequential(
+        *(ConvSequence(c_in, c_out) for c_in, c_out in zip(channels[:-1], channels[1:], strict=True))
+    )
+
+
 class ImpalaEncoder(nn.Module):
     """(B, C, H, W) image -> (B, feature_dim) feature; 622,144 parameters at 64x64x3 and 256 features.
 
@@ -47,10 +55,7 @@ class ImpalaEncoder(nn.Module):
 
     def __init__(self, in_channels: int, image_hw: tuple[int, int], feature_dim: int = 256):
         super().__init__()
-        channels = (in_channels, *IMPALA_CHANNELS)
-        self.stages = nn.Sequential(
-            *(ConvSequence(c_in, c_out) for c_in, c_out in zip(channels[:-1], channels[1:], strict=True))
-        )
+        self.stages = impala_stages(in_channels)
         self.out_relu = nn.ReLU()
         self.map_hw = (impala_map_size(image_hw[0]), impala_map_size(image_hw[1]))
         self.fc = nn.Linear(IMPALA_CHANNELS[-1] * self.map_hw[0] * self.map_hw[1], feature_dim)

@@ -60,7 +60,10 @@ class PointBCModel(nn.Module):
         fmaps = self.feature_maps(images)
         if fmap_hook is not None:
             fmaps = {key: fmap_hook(key, fmap) for key, fmap in fmaps.items()}
-        features = {key: self.encoder(key).head(fmap) for key, fmap in fmaps.items()}  # (B, 256) each
+            views = fmaps[self.image_keys[0]].shape[0] // images[self.image_keys[0]].shape[0]
+            if views > 1 and state is not None:  # the hook stacked V views of the batch (OREO's masks)
+                state = state.reshape(state.shape[0], -1).repeat(views, 1)
+        features = {key: self.encoder(key).head(fmap) for key, fmap in fmaps.items()}  # (V * B, 256) each
         return self.logits(features, state), features
 
     def gradcam_maps(
@@ -144,8 +147,11 @@ class PointBCPolicy(PreTrainedPolicy):
             images = self.regularizer.augment(images)
             hook = self.regularizer.feature_map
         logits, features = self.model(images, state, hook)
-        bc_loss = F.cross_entropy(logits, actions)
-        logs = {"bc_loss": bc_loss.item(), "acc": (logits.argmax(1) == actions).float().mean().item()}
+        targets = actions.repeat(logits.shape[0] // batch_size)  # (V * B,): one copy per stacked view
+        bc_loss = (
+            self.regularizer.bc_loss(logits, targets) if self.training else F.cross_entropy(logits, targets)
+        )
+        logs = {"bc_loss": bc_loss.item(), "acc": (logits.argmax(1) == targets).float().mean().item()}
         logs["reg_loss"] = 0.0
         loss = bc_loss
         if self.training:

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import torch
+import torch.nn.functional as F  # noqa: N812
 from torch import Tensor, nn
 
 if TYPE_CHECKING:
@@ -17,6 +18,12 @@ if TYPE_CHECKING:
 REGULARIZERS: dict[str, str] = {
     "none": "regularizers:Regularizer",
     "point": "point:PointRegularizer",
+    "dropout": "dropout:DropoutRegularizer",
+    "crop": "crop:CropRegularizer",
+    "cutout": "cutout:CutoutRegularizer",
+    "mixreg": "mixreg:MixRegRegularizer",
+    "oreo": "oreo:OreoRegularizer",
+    "clop": "clop:ClopRegularizer",
 }
 
 
@@ -27,8 +34,8 @@ class StepContext:
     images: dict[str, Tensor]  # image key -> (B, C, H, W), after `augment`
     state: Tensor | None  # (B, S)
     actions: Tensor  # (B,) long
-    logits: Tensor  # (B, n_actions)
-    features: dict[str, Tensor]  # image key -> (B, 256)
+    logits: Tensor  # (V * B, n_actions): V views when `feature_map` stacks them (OREO's masks), else V = 1
+    features: dict[str, Tensor]  # image key -> (V * B, 256)
     index: Tensor | None  # (B,) dataset frame index when the batch carries it
     step: int  # optimizer steps done so far
 
@@ -36,9 +43,13 @@ class StepContext:
 class Regularizer(nn.Module):
     """No regularization ("none"), and the hooks every regularizer may override.
 
-    Hooks run only while the policy is training: `augment` on the images before the encoders,
-    `feature_map` on each camera's last-stage map, `loss` after the BC forward (returns the term added
-    to the BC loss and python floats to log), `on_step` after each optimizer step.
+    Hooks run only while the policy is training, in this order: `augment` on the images before the
+    encoders (it may remember what later hooks of the same step need: mixreg's partners, OREO's codes),
+    `feature_map` on every camera's last-stage map (B, 32, h, w) before its ReLU (it may return V views
+    stacked as (V * B, ...), the same V for every camera: the state and the actions are repeated to
+    match, so the BC loss averages over the views), `bc_loss` on the logits and expert actions, `loss`
+    after the BC forward (returns the term added to the BC loss and python floats to log), `on_step`
+    after each optimizer step. Per-camera regularizers act on `config.point_image_keys`.
     """
 
     def __init__(self, config: "PointBCConfig", model: "PointBCModel"):
@@ -49,6 +60,9 @@ class Regularizer(nn.Module):
 
     def feature_map(self, key: str, fmap: Tensor) -> Tensor:
         return fmap
+
+    def bc_loss(self, logits: Tensor, actions: Tensor) -> Tensor:
+        return F.cross_entropy(logits, actions)
 
     def loss(self, model: "PointBCModel", ctx: StepContext) -> tuple[Tensor, dict[str, float]]:
         return torch.zeros((), device=ctx.logits.device), {}

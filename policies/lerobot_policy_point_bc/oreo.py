@@ -1,0 +1,91 @@
+"""OREO baseline (Park et al. 2021, https://arxiv.org/abs/2110.14118): object-aware regularization. A
+VQ-VAE learns discrete codes of the frames; during BC each sample drops a random half of the codes and
+zeroes every feature-map position that holds a dropped code, the BC loss averaged over several masks."""
+
+from typing import TYPE_CHECKING
+
+import torch
+from torch import Tensor, nn
+
+from .regularizers import Regularizer, StepContext
+from .vqvae import VQVAE
+
+if TYPE_CHECKING:
+    from .configuration_point_bc import PointBCConfig
+
+KEEP_PROB = 0.5  # OREO drops a random half of the codes
+
+
+def drop_codes(fmap: Tensor, codes: Tensor, n_codes: int, n_masks: int, keep: Tensor | None = None) -> Tensor:
+    """fmap (B, C, h, w), codes (B, h, w) -> (n_masks * B, C, h, w): per mask and sample, positions whose
+    code is dropped are zeroed and the rest scaled by 1 / KEEP_PROB. `keep` (n_masks, B, n_codes) bool
+    is drawn when None."""
+    batch = fmap.shape[0]
+    if keep is None:
+        keep = torch.rand(n_masks, batch, n_codes, device=fmap.device) < KEEP_PROB
+    kept = keep.gather(2, codes.flatten(1)[None].expand(n_masks, -1, -1))  # (M, B, h * w)
+    scale = kept.view(n_masks, batch, 1, *codes.shape[1:]).to(fmap.dtype) / KEEP_PROB  # (M, B, 1, h, w)
+    return (fmap[None] * scale).flatten(0, 1)
+
+
+class OreoRegularizer(Regularizer):
+    """One VQ-VAE per regularised camera, pre-trained with its own Adam on the first `oreo_pretrain_steps`
+    training batches while the policy runs plain BC alongside; then frozen, and its code maps mask the
+    feature maps. Its weights and step count are in the policy's state dict, so a resumed run goes on
+    (its Adam, like POINT's discriminator optimiser, starts afresh)."""
+
+    def __init__(self, config: "PointBCConfig", model: nn.Module):
+        super().__init__(config, model)
+        self.config = config
+        self.keys = config.point_image_keys
+        self.vqvaes = nn.ModuleDict(
+            {
+                key.replace(".", "_"): VQVAE(
+                    config.image_features[key].shape[0],
+                    config.oreo_codes,
+                    config.oreo_code_dim,
+                    config.oreo_commitment,
+                )
+                for key in self.keys
+            }
+        )
+        self.register_buffer("vq_steps", torch.zeros((), dtype=torch.long))
+        self._optimizer: torch.optim.Optimizer | None = None
+        self._codes: dict[str, Tensor] = {}  # this step's code maps
+
+    def vqvae(self, key: str) -> VQVAE:
+        return self.vqvaes[key.replace(".", "_")]
+
+    @property
+    def pretrained(self) -> bool:
+        return int(self.vq_steps) >= self.config.oreo_pretrain_steps
+
+    def augment(self, images: dict[str, Tensor]) -> dict[str, Tensor]:
+        self._codes = (
+            {key: self.vqvae(key).codes(images[key]) for key in self.keys} if self.pretrained else {}
+        )
+        return images
+
+    def feature_map(self, key: str, fmap: Tensor) -> Tensor:
+        if not self.pretrained:
+            return fmap
+        if key not in self._codes:  # an unregularised camera: the same map under every mask
+            return fmap.repeat(self.config.oreo_masks, 1, 1, 1)
+        return drop_codes(fmap, self._codes[key], self.config.oreo_codes, self.config.oreo_masks)
+
+    def loss(self, model: nn.Module, ctx: StepContext) -> tuple[Tensor, dict[str, float]]:
+        zero = torch.zeros((), device=ctx.logits.device)
+        if self.pretrained:
+            return zero, {}
+        if self._optimizer is None:
+            self._optimizer = torch.optim.Adam(self.vqvaes.parameters(), lr=self.config.oreo_lr)
+        with torch.enable_grad():
+            losses = [self.vqvae(key).loss(ctx.images[key]) for key in self.keys]
+            total = sum(loss for loss, _ in losses) / len(self.keys)
+            self._optimizer.zero_grad(set_to_none=True)
+            total.backward()
+            self._optimizer.step()
+        self._optimizer.zero_grad(set_to_none=True)  # leave nothing for LeRobot's gradient clipping to see
+        self.vq_steps += 1
+        recon = sum(r.item() for _, r in losses) / len(self.keys)
+        return zero, {"vq_loss": total.item(), "vq_recon_loss": recon}
