@@ -13,6 +13,20 @@ from pathlib import Path  # noqa: E402
 import pytest  # noqa: E402
 
 SCRIPTED_TASK = "MR-T1D-v0"
+
+
+@pytest.fixture
+def one_torch_thread():
+    """The policy tests' models and batches are tiny: on shared cores one torch thread is several times
+    faster than two fighting the load."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
 SCRIPTED_EPISODES = 4
 
 

@@ -14,14 +14,7 @@ from lerobot_policy_point_bc.discriminator import (
 )
 from torch import nn
 
-
-@pytest.fixture(autouse=True)
-def one_thread():
-    """These models are tiny: on shared cores, one thread is several times faster than two."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def positions_and_points(batch: int, n: int = 4) -> tuple[torch.Tensor, torch.Tensor]:

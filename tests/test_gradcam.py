@@ -11,14 +11,7 @@ from pytorch_grad_cam import GradCAMPlusPlus
 from pytorch_grad_cam.utils.model_targets import ClassifierOutputTarget
 from torch import nn
 
-
-@pytest.fixture(autouse=True)
-def one_thread():
-    """Small batches: on the shared cores, one torch thread is faster than two fighting the load."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 class GradCAMPlusPlusAtMapSize(GradCAMPlusPlus):

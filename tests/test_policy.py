@@ -14,13 +14,7 @@ from lerobot_policy_point_bc.regularizers import REGULARIZERS, StepContext
 TOP, WRIST = f"{OBS_IMAGES}.top", f"{OBS_IMAGES}.wrist"
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """Small batches: on the shared cores, one torch thread is faster than two fighting the load."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def make_config(cameras=(OBS_IMAGE,), size=32, state_dim=4, **overrides) -> PointBCConfig:

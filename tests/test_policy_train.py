@@ -23,13 +23,7 @@ FEATURES = {
 }
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """Small batches: on the shared cores, one torch thread is faster than two fighting the load."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.fixture(scope="module")

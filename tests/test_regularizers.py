@@ -14,14 +14,7 @@ from lerobot_policy_point_bc.oreo import drop_codes
 from lerobot_policy_point_bc.vqvae import VQVAE
 from test_policy import TOP, WRIST, make_batch, make_config, train_step
 
-
-@pytest.fixture(autouse=True)
-def one_thread():
-    """Small tensors: on the shared cores, one torch thread is faster than two fighting the load."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def test_dropout_is_the_identity_in_eval_and_scales_by_one_over_keep_in_train():
