@@ -33,6 +33,11 @@ class EnvEntry:
     """Task id -> the language instruction stored as the dataset's task."""
     robot_type: str
     state_names: tuple[str, ...]
+    toggle_keys: frozenset[str] = frozenset()
+    """Keys that flip on a press instead of acting while held (they stay in the held set until pressed
+    again)."""
+    keys_line: str = "arrows drive/turn  space grip"
+    """The drive keys in short, for the window's status line."""
 
     def schema(self, env: gym.Env, view: str) -> Schema:
         return Schema.from_space(env.observation_space, camera=view, state_names=self.state_names)
@@ -81,6 +86,42 @@ def _magical_tasks() -> tuple[str, ...]:
     return tuple(TASKS)
 
 
+def _arm_env(task: str, image_size: int, view: str) -> gym.Env:
+    from point_lerobot.envs.arm.tasks import NAMESPACE, TASKS
+
+    if task not in TASKS:
+        raise DataError(f"unknown task {task!r} for --env point_arm; known tasks: {', '.join(TASKS)}")
+    if view != "allo":
+        raise DataError(
+            f"--view does not apply to --env point_arm: it always records its two cameras. Got {view!r}."
+        )
+    try:
+        return gym.make(f"{NAMESPACE}/{task}", image_size=image_size)
+    except ValueError as e:
+        raise DataError(str(e)) from None
+
+
+def _arm_expert(env: gym.Env) -> Expert:
+    from point_lerobot.envs.arm.expert import PickPlaceExpert
+
+    return PickPlaceExpert(env)
+
+
+ARM_KEYS = {"d": "x+", "a": "x-", "w": "y+", "s": "y-", "e": "z+", "q": "z-"}
+"""W/S move away from / towards the workspace camera (y), A/D left / right (x), Q/E down / up (z)."""
+
+
+def _arm_action(held: frozenset[str]) -> int:
+    """The first held drive key's move; with none held, the gripper command (space toggles it), which
+    repeats harmlessly once the fingers are fully open or closed on something."""
+    from point_lerobot.envs.arm.physics import ACTION_NAMES, CLOSE, OPEN
+
+    for key, name in ARM_KEYS.items():
+        if key in held:
+            return ACTION_NAMES.index(name)
+    return CLOSE if "space" in held else OPEN
+
+
 ENVS: dict[str, EnvEntry] = {
     "magical": EnvEntry(
         name="magical",
@@ -98,6 +139,27 @@ ENVS: dict[str, EnvEntry] = {
         task_text=_magical_task_text,
         robot_type="magical_robot",
         state_names=("x", "y", "cos_heading", "sin_heading"),
+    ),
+    "point_arm": EnvEntry(
+        name="point_arm",
+        tasks=("PickPlace-v0",),
+        make_env=_arm_env,
+        make_expert=_arm_expert,
+        drive_keys={
+            "w": "gripper +y (away from the workspace camera)",
+            "s": "gripper -y",
+            "a": "gripper -x (left)",
+            "d": "gripper +x (right)",
+            "q": "gripper down",
+            "e": "gripper up",
+            "space": "toggle the gripper: close / open (releases the cube)",
+        },
+        action_from_keys=_arm_action,
+        task_text=lambda task: "pick up the red cube and put it in the green area",
+        robot_type="point_arm",
+        state_names=("z", "opening"),
+        toggle_keys=frozenset({"space"}),
+        keys_line="W/S A/D move y/x  Q/E down/up  space toggle grip",
     ),
 }
 

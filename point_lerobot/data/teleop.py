@@ -88,6 +88,7 @@ class Teleop:
             seed, self.next_seed = self.next_seed, self.next_seed + 1
         self.seed = seed
         self.obs, self.info = self.env.reset(seed=seed)
+        self.held -= self.cfg.entry.toggle_keys  # a toggled gripper starts each episode open
         self.recorder.start(seed)
         self.started = self.done = False
         self.step_count = 0
@@ -95,7 +96,10 @@ class Teleop:
     def _key(self, event) -> bool:
         """Handles one KEYDOWN; returns False to quit."""
         name = self.pg.key.name(event.key)
-        if name in self.cfg.entry.drive_keys:
+        if name in self.cfg.entry.toggle_keys:
+            self.held ^= {name}
+            self.started = True
+        elif name in self.cfg.entry.drive_keys:
             self.held.add(name)
             self.started = True
         elif name in ("return", "enter") and self.recorder.frames:
@@ -143,7 +147,7 @@ class Teleop:
             f"episode {self.episode}  step {self.step_count}  score {self.info['score']:.2f}  "
             f"kept {self.recorder.kept}  {state}"
         )
-        keys = "arrows drive/turn  space grip  enter keep  backspace discard  r restart  esc quit"
+        keys = f"{self.cfg.entry.keys_line}  enter keep  backspace discard  r restart  esc quit"
         screen.blit(font.render(line, True, (230, 230, 230)), (6, WINDOW + 4))
         screen.blit(font.render(keys, True, (160, 160, 160)), (6, WINDOW + 24))
 
@@ -168,7 +172,10 @@ class Teleop:
                             running = False
                         elif event.type == pg.KEYDOWN:
                             running = running and self._key(event)
-                        elif event.type == pg.KEYUP:
+                        elif (
+                            event.type == pg.KEYUP
+                            and pg.key.name(event.key) not in self.cfg.entry.toggle_keys
+                        ):
                             self.held.discard(pg.key.name(event.key))
                     if running and self.started and not self.done:
                         self._step()

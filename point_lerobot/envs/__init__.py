@@ -1,3 +1,3 @@
 """Simulated worlds; importing this registers their gym ids."""
 
-from point_lerobot.envs import magical  # noqa: F401
+from point_lerobot.envs import arm, magical  # noqa: F401

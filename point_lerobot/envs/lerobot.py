@@ -1,4 +1,5 @@
-"""LeRobot env configs, so `--env.type=magical` works in lerobot-train and lerobot-eval.
+"""LeRobot env configs, so `--env.type=magical` and `--env.type=point_arm` work in lerobot-train and
+lerobot-eval.
 
 Importing this module (the installed policy plugin does) registers the types with LeRobot's draccus
 registry. A comma-separated `--env.task` builds one vector env per task, so the eval loop reports each.
@@ -11,6 +12,11 @@ from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_IMAGE, OBS_IMAGES, OBS_STATE
 
+from point_lerobot.envs.arm.env import CAMERAS as ARM_CAMERAS
+from point_lerobot.envs.arm.physics import FPS as ARM_FPS
+from point_lerobot.envs.arm.tasks import MAX_DISTRACTORS as ARM_MAX_DISTRACTORS
+from point_lerobot.envs.arm.tasks import NAMESPACE as ARM_NAMESPACE
+from point_lerobot.envs.arm.tasks import check_task as check_arm_task
 from point_lerobot.envs.episode_log import EpisodeLog
 from point_lerobot.envs.layout_seeds import LayoutSeeds, read_seeds
 from point_lerobot.envs.magical.env import VIEWS
@@ -109,6 +115,85 @@ class MagicalEnv(EnvConfig):
             task: {
                 0: _vector_env(
                     f"{NAMESPACE}/{task}", n_envs, use_async_envs, self.gym_kwargs, self.episode_log, seeds
+                )
+            }
+            for task in self.tasks
+        }
+
+
+@EnvConfig.register_subclass("point_arm")
+@dataclass
+class PointArmEnv(EnvConfig):
+    """The simulated tabletop arm (the POINT paper's real-robot test): two cameras, gripper height and
+    finger opening as the state, 8 discrete actions.
+
+    Args:
+        task: `PickPlace-v0` (or a comma-separated list of tasks).
+        n_distractors: overrides the task's distractor count (1); the paper trains with 1 and tests 0-3.
+        image_size: side of both square camera images (64 as in the paper).
+        render_size: side of the frames `render()` gives for eval videos (workspace view, gripper inset).
+        episode_log: a JSON-lines file that gets each finished episode's task, seed, steps, final score
+            and `progress`.
+        layout_seeds: a JSON file with a list of layout seeds; evaluation episode i (seed 1000 + i) then
+            plays the layout of the i-th seed, e.g. a dataset's training layouts.
+    """
+
+    task: str | None = "PickPlace-v0"
+    fps: int = ARM_FPS
+    n_distractors: int | None = None
+    image_size: int = 64
+    render_size: int = 256
+    episode_log: str | None = None
+    layout_seeds: str | None = None
+    features: dict[str, PolicyFeature] = field(default_factory=dict)
+    features_map: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self):
+        for task in self.tasks:
+            check_arm_task(task)
+        if self.n_distractors is not None and not 0 <= self.n_distractors <= ARM_MAX_DISTRACTORS:
+            raise ValueError(
+                f"`n_distractors` must be in [0, {ARM_MAX_DISTRACTORS}]. Got {self.n_distractors}."
+            )
+        image = PolicyFeature(type=FeatureType.VISUAL, shape=(self.image_size, self.image_size, 3))
+        self.features = {
+            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(1,)),
+            "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(2,)),
+        }
+        self.features_map = {ACTION: ACTION, "agent_pos": OBS_STATE}
+        for camera in ARM_CAMERAS:
+            self.features[f"pixels/{camera}"] = image
+            self.features_map[f"pixels/{camera}"] = f"{OBS_IMAGES}.{camera}"
+
+    @property
+    def tasks(self) -> list[str]:
+        return [t.strip() for t in (self.task or "").split(",") if t.strip()]
+
+    @property
+    def package_name(self) -> str:
+        return ARM_NAMESPACE
+
+    @property
+    def gym_kwargs(self) -> dict:
+        kwargs = {"image_size": self.image_size, "render_size": self.render_size}
+        if self.n_distractors is not None:
+            kwargs["n_distractors"] = self.n_distractors
+        return kwargs
+
+    def create_envs(
+        self, n_envs: int, use_async_envs: bool = False
+    ) -> dict[str, dict[int, gym.vector.VectorEnv]]:
+        """{task: {0: vector env}}: one suite per task, so results are reported per task."""
+        seeds = read_seeds(self.layout_seeds) if self.layout_seeds else None
+        return {
+            task: {
+                0: _vector_env(
+                    f"{ARM_NAMESPACE}/{task}",
+                    n_envs,
+                    use_async_envs,
+                    self.gym_kwargs,
+                    self.episode_log,
+                    seeds,
                 )
             }
             for task in self.tasks

@@ -1,0 +1,38 @@
+"""The arm's task table; gym ids are generated from it."""
+
+from dataclasses import dataclass
+
+import gymnasium as gym
+
+NAMESPACE = "gym_point_arm"
+MAX_DISTRACTORS = 3
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    n_distractors: int
+    max_episode_steps: int
+
+
+TASKS: dict[str, TaskSpec] = {"PickPlace-v0": TaskSpec(n_distractors=1, max_episode_steps=150)}
+"""PickPlace: the paper's real-robot test, one distractor by default (`n_distractors` 0..3 overrides it).
+The scripted expert needs 49 steps on average and at most 78 on seeds 0-199 with 0-3 distractors
+(benchmarks/arm_expert_rates.py): the limit leaves a policy about three times the expert's average."""
+
+
+def check_task(task: str) -> TaskSpec:
+    if task not in TASKS:
+        raise ValueError(f"unknown arm task {task!r}; known tasks: {', '.join(TASKS)}")
+    return TASKS[task]
+
+
+def register_tasks() -> None:
+    for name, spec in TASKS.items():
+        gym_id = f"{NAMESPACE}/{name}"
+        if gym_id not in gym.registry:
+            gym.register(
+                id=gym_id,
+                entry_point="point_lerobot.envs.arm.env:PickPlaceEnv",
+                max_episode_steps=spec.max_episode_steps,
+                kwargs={"n_distractors": spec.n_distractors},
+            )
