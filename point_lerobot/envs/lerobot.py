@@ -42,9 +42,63 @@ def _vector_env(
     return gym.vector.SyncVectorEnv([make_one] * n_envs, autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
 
 
+@dataclass
+class SimulatedEnvConfig(EnvConfig):
+    """What the project's worlds share: a comma-separated task list, the episode log, chosen layouts.
+
+    Args:
+        episode_log: a JSON-lines file that gets each finished episode's task, seed, steps, final score
+            and `progress` (LeRobot's eval loop keeps only rewards and success).
+        layout_seeds: a JSON file with a list of layout seeds; evaluation episode i (seed 1000 + i) then
+            plays the layout of the i-th seed, e.g. a dataset's training layouts.
+    """
+
+    episode_log: str | None = None
+    layout_seeds: str | None = None
+
+    @property
+    def tasks(self) -> list[str]:
+        return [t.strip() for t in (self.task or "").split(",") if t.strip()]
+
+    def _set_features(self, state_dim: int, cameras: tuple[str, ...] | None) -> None:
+        """LeRobot's features for a (1,) discrete action, the state and one image or named cameras."""
+        image = PolicyFeature(type=FeatureType.VISUAL, shape=(self.image_size, self.image_size, 3))
+        self.features = {
+            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(1,)),
+            "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(state_dim,)),
+        }
+        self.features_map = {ACTION: ACTION, "agent_pos": OBS_STATE}
+        if cameras is None:
+            self.features["pixels"] = image
+            self.features_map["pixels"] = OBS_IMAGE
+            return
+        for camera in cameras:
+            self.features[f"pixels/{camera}"] = image
+            self.features_map[f"pixels/{camera}"] = f"{OBS_IMAGES}.{camera}"
+
+    def create_envs(
+        self, n_envs: int, use_async_envs: bool = False
+    ) -> dict[str, dict[int, gym.vector.VectorEnv]]:
+        """{task: {0: vector env}}: one suite per task, so results are reported per task."""
+        seeds = read_seeds(self.layout_seeds) if self.layout_seeds else None
+        return {
+            task: {
+                0: _vector_env(
+                    f"{self.package_name}/{task}",
+                    n_envs,
+                    use_async_envs,
+                    self.gym_kwargs,
+                    self.episode_log,
+                    seeds,
+                )
+            }
+            for task in self.tasks
+        }
+
+
 @EnvConfig.register_subclass("magical")
 @dataclass
-class MagicalEnv(EnvConfig):
+class MagicalEnv(SimulatedEnvConfig):
     """MAGICAL-style MatchRegion.
 
     Args:
@@ -53,10 +107,7 @@ class MagicalEnv(EnvConfig):
         view: `allo` (whole arena), `ego` (turns with the robot) or `both` (two cameras).
         n_distractors: overrides the task's distractor count (the paper tests 0-3 on a model trained with 1).
         render_size: side of the frames `render()` gives for eval videos.
-        episode_log: a JSON-lines file that gets each finished episode's task, seed, steps, final score
-            and `progress` (LeRobot's eval loop keeps only rewards and success).
-        layout_seeds: a JSON file with a list of layout seeds; evaluation episode i (seed 1000 + i) then
-            plays the layout of the i-th seed, e.g. a dataset's training layouts.
+        episode_log, layout_seeds: see `SimulatedEnvConfig`.
     """
 
     task: str | None = "MR-T1-v0"
@@ -65,8 +116,6 @@ class MagicalEnv(EnvConfig):
     view: str = "allo"
     n_distractors: int | None = None
     render_size: int = 256
-    episode_log: str | None = None
-    layout_seeds: str | None = None
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
@@ -77,23 +126,7 @@ class MagicalEnv(EnvConfig):
             raise ValueError(f"`view` must be one of {list(VIEWS)}. Got {self.view!r}.")
         if self.n_distractors is not None and not 0 <= self.n_distractors <= MAX_DISTRACTORS:
             raise ValueError(f"`n_distractors` must be in [0, {MAX_DISTRACTORS}]. Got {self.n_distractors}.")
-        image = PolicyFeature(type=FeatureType.VISUAL, shape=(self.image_size, self.image_size, 3))
-        self.features = {
-            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(1,)),
-            "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(4,)),
-        }
-        self.features_map = {ACTION: ACTION, "agent_pos": OBS_STATE}
-        if self.view == "both":
-            for camera in ("allo", "ego"):
-                self.features[f"pixels/{camera}"] = image
-                self.features_map[f"pixels/{camera}"] = f"{OBS_IMAGES}.{camera}"
-        else:
-            self.features["pixels"] = image
-            self.features_map["pixels"] = OBS_IMAGE
-
-    @property
-    def tasks(self) -> list[str]:
-        return [t.strip() for t in (self.task or "").split(",") if t.strip()]
+        self._set_features(4, ("allo", "ego") if self.view == "both" else None)
 
     @property
     def package_name(self) -> str:
@@ -106,24 +139,10 @@ class MagicalEnv(EnvConfig):
             kwargs["n_distractors"] = self.n_distractors
         return kwargs
 
-    def create_envs(
-        self, n_envs: int, use_async_envs: bool = False
-    ) -> dict[str, dict[int, gym.vector.VectorEnv]]:
-        """{task: {0: vector env}}: one suite per task, so results are reported per task."""
-        seeds = read_seeds(self.layout_seeds) if self.layout_seeds else None
-        return {
-            task: {
-                0: _vector_env(
-                    f"{NAMESPACE}/{task}", n_envs, use_async_envs, self.gym_kwargs, self.episode_log, seeds
-                )
-            }
-            for task in self.tasks
-        }
-
 
 @EnvConfig.register_subclass("point_arm")
 @dataclass
-class PointArmEnv(EnvConfig):
+class PointArmEnv(SimulatedEnvConfig):
     """The simulated tabletop arm (the POINT paper's real-robot test): two cameras, gripper height and
     finger opening as the state, 8 discrete actions.
 
@@ -132,10 +151,7 @@ class PointArmEnv(EnvConfig):
         n_distractors: overrides the task's distractor count (1); the paper trains with 1 and tests 0-3.
         image_size: side of both square camera images (64 as in the paper).
         render_size: side of the frames `render()` gives for eval videos (workspace view, gripper inset).
-        episode_log: a JSON-lines file that gets each finished episode's task, seed, steps, final score
-            and `progress`.
-        layout_seeds: a JSON file with a list of layout seeds; evaluation episode i (seed 1000 + i) then
-            plays the layout of the i-th seed, e.g. a dataset's training layouts.
+        episode_log, layout_seeds: see `SimulatedEnvConfig`.
     """
 
     task: str | None = "PickPlace-v0"
@@ -143,8 +159,6 @@ class PointArmEnv(EnvConfig):
     n_distractors: int | None = None
     image_size: int = 64
     render_size: int = 256
-    episode_log: str | None = None
-    layout_seeds: str | None = None
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
@@ -155,19 +169,7 @@ class PointArmEnv(EnvConfig):
             raise ValueError(
                 f"`n_distractors` must be in [0, {ARM_MAX_DISTRACTORS}]. Got {self.n_distractors}."
             )
-        image = PolicyFeature(type=FeatureType.VISUAL, shape=(self.image_size, self.image_size, 3))
-        self.features = {
-            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(1,)),
-            "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(2,)),
-        }
-        self.features_map = {ACTION: ACTION, "agent_pos": OBS_STATE}
-        for camera in ARM_CAMERAS:
-            self.features[f"pixels/{camera}"] = image
-            self.features_map[f"pixels/{camera}"] = f"{OBS_IMAGES}.{camera}"
-
-    @property
-    def tasks(self) -> list[str]:
-        return [t.strip() for t in (self.task or "").split(",") if t.strip()]
+        self._set_features(2, ARM_CAMERAS)
 
     @property
     def package_name(self) -> str:
@@ -179,22 +181,3 @@ class PointArmEnv(EnvConfig):
         if self.n_distractors is not None:
             kwargs["n_distractors"] = self.n_distractors
         return kwargs
-
-    def create_envs(
-        self, n_envs: int, use_async_envs: bool = False
-    ) -> dict[str, dict[int, gym.vector.VectorEnv]]:
-        """{task: {0: vector env}}: one suite per task, so results are reported per task."""
-        seeds = read_seeds(self.layout_seeds) if self.layout_seeds else None
-        return {
-            task: {
-                0: _vector_env(
-                    f"{ARM_NAMESPACE}/{task}",
-                    n_envs,
-                    use_async_envs,
-                    self.gym_kwargs,
-                    self.episode_log,
-                    seeds,
-                )
-            }
-            for task in self.tasks
-        }
