@@ -2,7 +2,6 @@
 
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
@@ -11,7 +10,7 @@ from point_lerobot.envs.arm.physics import FPS, N_ACTIONS, OPEN_MAX, Z_MAX, Worl
 from point_lerobot.envs.arm.render import Renderer
 from point_lerobot.envs.arm.scoring import Scorer
 from point_lerobot.envs.arm.tasks import MAX_DISTRACTORS
-from point_lerobot.envs.magical.env import parse_action
+from point_lerobot.envs.scored_env import ScoredEnv
 
 CAMERAS = ("workspace", "gripper")
 MIN_IMAGE_SIZE = 16
@@ -19,7 +18,7 @@ INSET = 3 / 8
 """Side of the gripper camera's picture-in-picture in `render()`, as a fraction of the frame."""
 
 
-class PickPlaceEnv(gym.Env):
+class PickPlaceEnv(ScoredEnv):
     """The POINT paper's real-robot test in simulation: put the red cube into the green area.
 
     ## Action Space
@@ -90,15 +89,6 @@ class PickPlaceEnv(gym.Env):
         self._scorer = Scorer(self.world, layout.area, sum(i.kind != "cube" for i in layout.items))
         self._info = self._scorer.info()
         return self._observation(), dict(self._info)
-
-    def step(self, action):
-        if self.world is None:
-            raise RuntimeError("call reset() before step()")
-        self.world.step(parse_action(action, N_ACTIONS))
-        previous = self._info["score"]
-        self._info = self._scorer.info()
-        reward = self._info["score"] - previous
-        return self._observation(), reward, self._info["is_success"], False, dict(self._info)
 
     def _observation(self) -> dict[str, Any]:
         area, g = self.layout.area, self.world.gripper

@@ -3,7 +3,6 @@
 import math
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
@@ -12,26 +11,13 @@ from point_lerobot.envs.magical.physics import FPS, N_ACTIONS, World
 from point_lerobot.envs.magical.render import Renderer
 from point_lerobot.envs.magical.scoring import Scorer
 from point_lerobot.envs.magical.tasks import MAX_DISTRACTORS, task_description
+from point_lerobot.envs.scored_env import ScoredEnv
 
 VIEWS = ("allo", "ego", "both")
 MIN_IMAGE_SIZE = 16
 
 
-def parse_action(action: Any, n_actions: int) -> int:
-    """Accepts an int, a 0-d array or a (1,) float array (LeRobot's vector env hands floats)."""
-    a = np.asarray(action)
-    if a.size != 1:
-        raise ValueError(f"action must be a single integer id, got an array of shape {a.shape}")
-    value = float(a.reshape(()))
-    if not math.isfinite(value):
-        raise ValueError(f"action must be finite, got {value}")
-    rounded = round(value)
-    if abs(value - rounded) > 1e-6 or not 0 <= rounded < n_actions:
-        raise ValueError(f"action must be an integer in [0, {n_actions - 1}], got {value:g}")
-    return int(rounded)
-
-
-class MatchRegionEnv(gym.Env):
+class MatchRegionEnv(ScoredEnv):
     """MAGICAL's MatchRegion: push every green block into the green goal region, ignoring the others.
 
     ## Action Space
@@ -112,15 +98,6 @@ class MatchRegionEnv(gym.Env):
         self._scorer = Scorer(self.world.blocks, layout.goal, layout.goal_colour)
         self._info = self._scorer.info()
         return self._observation(), dict(self._info)
-
-    def step(self, action):
-        if self.world is None:
-            raise RuntimeError("call reset() before step()")
-        self.world.step(parse_action(action, N_ACTIONS))
-        previous = self._info["score"]
-        self._info = self._scorer.info()
-        reward = self._info["score"] - previous
-        return self._observation(), reward, self._info["is_success"], False, dict(self._info)
 
     def _observation(self) -> dict[str, Any]:
         frames = {
