@@ -20,7 +20,9 @@ from point_lerobot.data.recorder import recorded_seeds
 from point_lerobot.envs.episode_log import read_episode_log
 
 BIN = Path(sys.executable).parent
-LOG_LINE = re.compile(r"step:(\S+) .*?disc_acc:([0-9.]+)")
+LOG_LINE = re.compile(r" step:\S+ .*")
+DISC_ACC = re.compile(r"disc_acc:([0-9.]+)")
+LOG_FREQ = 100
 
 
 def _run(cmd: list[str], log: Path) -> str:
@@ -40,8 +42,15 @@ def _emit(out: Path, **fields) -> None:
         f.write(line + "\n")
 
 
-def _steps(text: str) -> int:
-    return int(float(text[:-1]) * 1000) if text.endswith("K") else int(text)
+def disc_acc_curve(train_log: str) -> list[tuple[int, float]]:
+    """(step, D's accuracy) from LeRobot's training log lines, one every LOG_FREQ steps (its `step:1K`
+    field is too coarse to read the step from)."""
+    curve = []
+    for k, line in enumerate(LOG_LINE.findall(train_log)):
+        found = DISC_ACC.search(line)
+        if found:
+            curve.append(((k + 1) * LOG_FREQ, float(found.group(1))))
+    return curve
 
 
 def collect(task: str, demos: int, out: Path, noise: float) -> tuple[Path, Path]:
@@ -102,7 +111,7 @@ def main() -> None:
                     cmd += [f"--policy.target_update_period={args.target_period}", f"--seed={seed}"]
                     cmd += [f"--dataset.repo_id=local/{root.name}", f"--dataset.root={root}"]
                     cmd += [f"--steps={args.steps}", f"--batch_size={args.batch_size}", "--num_workers=0"]
-                    cmd += [f"--save_freq={args.steps}", "--log_freq=100", f"--output_dir={run_dir}"]
+                    cmd += [f"--save_freq={args.steps}", f"--log_freq={LOG_FREQ}", f"--output_dir={run_dir}"]
                     checkpoint = run_dir / "checkpoints" / "last" / "pretrained_model"
                     if not checkpoint.exists():  # a run that was cut off starts again
                         shutil.rmtree(run_dir, ignore_errors=True)
@@ -111,7 +120,7 @@ def main() -> None:
                     train_s = time.perf_counter() - start
                     common = {"task": task, "demos": demos, "regularizer": reg, "seed": seed}
                     common |= {"steps": args.steps, "batch_size": args.batch_size}
-                    curve = [(_steps(s), float(a)) for s, a in LOG_LINE.findall(text)]
+                    curve = disc_acc_curve(text)
                     if curve:
                         _emit(args.out, **common, figure="disc_acc", curve=curve, train_s=round(train_s))
                     unseen = evaluate(
