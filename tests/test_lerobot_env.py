@@ -12,7 +12,7 @@ from lerobot.envs.factory import make_env
 from lerobot.envs.utils import env_to_policy_features, preprocess_observation
 
 from point_lerobot.envs.episode_log import read_episode_log
-from point_lerobot.envs.lerobot import MagicalEnv
+from point_lerobot.envs.lerobot import MagicalEnv, PointArmEnv
 
 
 def test_registered_as_magical():
@@ -106,15 +106,19 @@ def test_layout_seeds_replay_chosen_layouts_under_evaluation_seeds(tmp_path):
         vec.reset(seed=[1001, 1002])
 
 
-def test_async_vector_env_answers_lerobots_attribute_checks():
-    vec = make_env(MagicalEnv(task="MR-T1D-v0"), n_envs=2, use_async_envs=True)["MR-T1D-v0"][0]
+@pytest.mark.parametrize(
+    ("cfg", "task", "description"),
+    [
+        (MagicalEnv, "MR-T1D-v0", "push the green block into the green region, leaving the other blocks out"),
+        (PointArmEnv, "PickPlace-v0", "pick up the red cube and put it in the green area"),
+    ],
+)
+def test_async_vector_env_answers_lerobots_attribute_checks(cfg, task, description):
+    vec = make_env(cfg(task=task), n_envs=2, use_async_envs=True)[task][0]
     try:
         vec.reset(seed=[1000, 1001])
-        assert (
-            vec.call("task_description")[0]
-            == "push the green block into the green region, leaving the other blocks out"
-        )
-        assert vec.call("task") == ("MR-T1D-v0", "MR-T1D-v0")
+        assert vec.call("task_description") == (description, description)
+        assert vec.call("task") == (task, task)
         vec.step(np.zeros((2, 1), dtype=np.float32))
     finally:
         vec.close()

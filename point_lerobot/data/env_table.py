@@ -29,8 +29,6 @@ class EnvEntry:
     """pygame key name -> what holding it does (for --help and the window)."""
     action_from_keys: Callable[[frozenset[str]], int]
     """The set of held pygame key names -> the action id."""
-    task_text: Callable[[str], str]
-    """Task id -> the language instruction stored as the dataset's task."""
     robot_type: str
     state_names: tuple[str, ...]
     toggle_keys: frozenset[str] = frozenset()
@@ -66,18 +64,6 @@ def _magical_action(held: frozenset[str]) -> int:
     move = 1 if "up" in held and "down" not in held else 2 if "down" in held and "up" not in held else 0
     turn = 1 if "left" in held and "right" not in held else 2 if "right" in held and "left" not in held else 0
     return encode_action(move, turn, "space" in held)
-
-
-def _magical_task_text(task: str) -> str:
-    from point_lerobot.envs.magical.tasks import TASKS
-
-    spec = TASKS[task]
-    text = (
-        "push the green block into the green region"
-        if spec.n_targets == 1
-        else ("push every green block into the green region")
-    )
-    return text + (", leaving the other blocks out" if spec.n_distractors else "")
 
 
 def _magical_tasks() -> tuple[str, ...]:
@@ -136,7 +122,6 @@ ENVS: dict[str, EnvEntry] = {
             "space": "close the gripper (while held)",
         },
         action_from_keys=_magical_action,
-        task_text=_magical_task_text,
         robot_type="magical_robot",
         state_names=("x", "y", "cos_heading", "sin_heading"),
     ),
@@ -155,7 +140,6 @@ ENVS: dict[str, EnvEntry] = {
             "space": "toggle the gripper: close / open (releases the cube)",
         },
         action_from_keys=_arm_action,
-        task_text=lambda task: "pick up the red cube and put it in the green area",
         robot_type="point_arm",
         state_names=("z", "opening"),
         toggle_keys=frozenset({"space"}),

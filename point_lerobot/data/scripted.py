@@ -157,7 +157,7 @@ def _recorder(
         job.repo_id,
         schema,
         fps,
-        entry.task_text(job.task),
+        env.unwrapped.task_description,
         entry.robot_type,
         video=job.video,
         mcap_path=mcap,

@@ -71,7 +71,7 @@ class Teleop:
             cfg.repo_id,
             self.schema,
             self.fps,
-            cfg.entry.task_text(cfg.task),
+            self.env.unwrapped.task_description,
             cfg.entry.robot_type,
             video=cfg.video,
             resume=cfg.resume,

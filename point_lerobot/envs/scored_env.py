@@ -24,7 +24,19 @@ def parse_action(action: Any, n_actions: int) -> int:
 
 class ScoredEnv(gym.Env):
     """A subclass sets `self.world` (with `step(action_id)`), `self._scorer` (with `info()`) and
-    `self._info` in `reset`, and implements `_observation`."""
+    `self._info` in `reset`, and implements `_observation` and `task_description`.
+
+    LeRobot's eval loop reads `task` and `task_description` from every env (an AsyncVectorEnv worker
+    that lacks them shuts down); the description is also the task string stored in datasets.
+    """
+
+    @property
+    def task(self) -> str:
+        return self.spec.id.split("/")[-1] if self.spec is not None else type(self).__name__
+
+    @property
+    def task_description(self) -> str:
+        raise NotImplementedError
 
     def step(self, action):
         if self.world is None:

@@ -78,6 +78,10 @@ class PickPlaceEnv(ScoredEnv):
         self.layout: Layout | None = None
         self.world: World | None = None
 
+    @property
+    def task_description(self) -> str:
+        return "pick up the red cube and put it in the green area"
+
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         layout = (options or {}).get("layout")

@@ -80,13 +80,7 @@ class MatchRegionEnv(ScoredEnv):
 
     @property
     def task_description(self) -> str:
-        """LeRobot's eval loop reads `task_description` and `task` from every env (an AsyncVectorEnv worker
-        that lacks them shuts down)."""
         return task_description(self.n_targets, self.n_distractors)
-
-    @property
-    def task(self) -> str:
-        return self.spec.id.split("/")[-1] if self.spec is not None else "MatchRegion"
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
