@@ -50,7 +50,7 @@ def _run(cmd: list[str], log: Path) -> None:
             f.write(line)
             tail = (tail + [line.rstrip()])[-5:]
             if " step:" in line:
-                print("  " + line.rstrip().split(" ", 2)[-1][:150], flush=True)
+                print("  " + line[line.index("step:") :].rstrip()[:150], flush=True)
         if proc.wait():
             print("\n".join("  " + t for t in tail), file=sys.stderr)
             raise SystemExit(f"error: {Path(cmd[0]).name} failed (exit {proc.returncode}); see {log}")
