@@ -2,7 +2,7 @@
 
 from dataclasses import dataclass
 
-import gymnasium as gym
+from point_lerobot.envs.registration import register_tasks as register
 
 NAMESPACE = "gym_point_arm"
 MAX_DISTRACTORS = 3
@@ -27,12 +27,4 @@ def check_task(task: str) -> TaskSpec:
 
 
 def register_tasks() -> None:
-    for name, spec in TASKS.items():
-        gym_id = f"{NAMESPACE}/{name}"
-        if gym_id not in gym.registry:
-            gym.register(
-                id=gym_id,
-                entry_point="point_lerobot.envs.arm.env:PickPlaceEnv",
-                max_episode_steps=spec.max_episode_steps,
-                kwargs={"n_distractors": spec.n_distractors},
-            )
+    register(NAMESPACE, "point_lerobot.envs.arm.env:PickPlaceEnv", TASKS)

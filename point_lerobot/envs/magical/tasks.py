@@ -2,7 +2,7 @@
 
 from dataclasses import dataclass
 
-import gymnasium as gym
+from point_lerobot.envs.registration import register_tasks as register
 
 NAMESPACE = "gym_magical"
 MAX_DISTRACTORS = 4
@@ -36,12 +36,4 @@ def check_task(task: str) -> TaskSpec:
 
 
 def register_tasks() -> None:
-    for name, spec in TASKS.items():
-        gym_id = f"{NAMESPACE}/{name}"
-        if gym_id not in gym.registry:
-            gym.register(
-                id=gym_id,
-                entry_point="point_lerobot.envs.magical.env:MatchRegionEnv",
-                max_episode_steps=spec.max_episode_steps,
-                kwargs={"n_targets": spec.n_targets, "n_distractors": spec.n_distractors},
-            )
+    register(NAMESPACE, "point_lerobot.envs.magical.env:MatchRegionEnv", TASKS)
