@@ -14,20 +14,9 @@ from tqdm import tqdm
 
 import point_lerobot  # noqa: F401
 from point_lerobot.envs.arm.expert import PickPlaceExpert
+from point_lerobot.envs.expert_rollout import rollout_expert
 
 GYM_ID = "gym_point_arm/PickPlace-v0"
-
-
-def run_episode(env: gym.Env, expert: PickPlaceExpert, seed: int) -> tuple[bool, int]:
-    """One expert episode on the layout of `seed`: (solved, steps taken)."""
-    env.reset(seed=seed)
-    expert.reset()
-    steps, info, done = 0, {}, False
-    while not done:
-        _, _, terminated, truncated, info = env.step(expert.act())
-        steps += 1
-        done = terminated or truncated
-    return bool(info["is_success"]), steps
 
 
 def measure(n_distractors: int, episodes: int, seed_offset: int = 0) -> dict:
@@ -35,9 +24,10 @@ def measure(n_distractors: int, episodes: int, seed_offset: int = 0) -> dict:
     expert = PickPlaceExpert(env)
     seeds = range(seed_offset, seed_offset + episodes)
     results = [
-        run_episode(env, expert, s) for s in tqdm(seeds, desc=f"{n_distractors} distractors", leave=False)
+        rollout_expert(env, expert, s) for s in tqdm(seeds, desc=f"{n_distractors} distractors", leave=False)
     ]
-    solved, steps = (np.array(column) for column in zip(*results, strict=True))
+    solved = np.array([info["is_success"] for _, info in results])
+    steps = np.array([len(actions) for actions, _ in results])
     return {
         "benchmark": "arm_expert_rates",
         "task": "PickPlace-v0",

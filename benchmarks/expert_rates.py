@@ -13,20 +13,9 @@ import numpy as np
 from tqdm import tqdm
 
 import point_lerobot  # noqa: F401
+from point_lerobot.envs.expert_rollout import rollout_expert
 from point_lerobot.envs.magical import TASKS
 from point_lerobot.envs.magical.expert import MatchRegionExpert
-
-
-def run_episode(env: gym.Env, expert: MatchRegionExpert, seed: int) -> tuple[bool, float, int]:
-    """One expert episode on the layout of `seed`: (solved, final score, steps taken)."""
-    env.reset(seed=seed)
-    expert.reset()
-    steps, info, done = 0, {}, False
-    while not done:
-        _, _, terminated, truncated, info = env.step(expert.act())
-        steps += 1
-        done = terminated or truncated
-    return bool(info["is_success"]), float(info["score"]), steps
 
 
 def measure(task: str, episodes: int, image_size: int | None = None, seed_offset: int = 0) -> dict:
@@ -35,8 +24,10 @@ def measure(task: str, episodes: int, image_size: int | None = None, seed_offset
     env = gym.make(f"gym_magical/{task}", **kwargs)
     expert = MatchRegionExpert(env)
     seeds = range(seed_offset, seed_offset + episodes)
-    results = [run_episode(env, expert, s) for s in tqdm(seeds, desc=task, leave=False)]
-    solved, scores, steps = (np.array(column) for column in zip(*results, strict=True))
+    results = [rollout_expert(env, expert, s) for s in tqdm(seeds, desc=task, leave=False)]
+    solved = np.array([info["is_success"] for _, info in results])
+    scores = np.array([info["score"] for _, info in results])
+    steps = np.array([len(actions) for actions, _ in results])
     return {
         "benchmark": "expert_rates",
         "task": task,

@@ -5,17 +5,12 @@ A new env (``point_arm``) is one more entry in `ENVS`; the collectors take the n
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
 
 import gymnasium as gym
 
 from point_lerobot.data.errors import DataError
 from point_lerobot.data.schema import Schema
-
-
-class Expert(Protocol):
-    def reset(self) -> None: ...
-    def act(self) -> int: ...
+from point_lerobot.envs.expert_rollout import Expert
 
 
 @dataclass(frozen=True)
