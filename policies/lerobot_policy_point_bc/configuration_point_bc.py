@@ -63,6 +63,12 @@ class PointBCConfig(PreTrainedConfig):
             batches with its own Adam; the policy does plain BC meanwhile and the masks start after.
         oreo_masks: Random code masks per sample whose BC losses are averaged.
         oreo_lr: Learning rate of the VQ-VAE's Adam.
+        frame_cache: When the policy is built for training on a dataset of PNG frames, decode every frame
+            once into uint8 tensors on the policy's device and take each batch's frames from there by
+            the dataset `index`, so that LeRobot's reader stops decoding images every step (see
+            `frame_cache.py`). Evaluation and datasets with random image transforms use their images.
+        frame_cache_gb: Bound on the frames held (GiB); a larger dataset trains without the cache and
+            says so in the log.
         optimizer_lr: Adam learning rate of the BC model.
         optimizer_weight_decay: Adam weight decay of the BC model.
         push_to_hub: Upload the policy when training ends; off, so local runs need no Hub repo id.
@@ -119,6 +125,10 @@ class PointBCConfig(PreTrainedConfig):
     oreo_masks: int = 5  # OREO's --num_mask
     oreo_lr: float = 3e-4
 
+    # Decoded-frame cache: a 200-demo MatchRegion dataset at 64 px is about 100 MiB.
+    frame_cache: bool = True
+    frame_cache_gb: float = 8.0
+
     # Training preset (the paper's Adam; the discriminator has its own, built by the policy).
     optimizer_lr: float = 3e-4
     optimizer_weight_decay: float = 1e-4
@@ -142,7 +152,7 @@ class PointBCConfig(PreTrainedConfig):
         for name in ("point_disc_repeat", "point_warmup_steps", "crop_pad", "oreo_pretrain_steps"):
             if getattr(self, name) < 0:
                 raise ValueError(f"`{name}` must be >= 0. Got {getattr(self, name)}.")
-        for name in ("point_temperature", "mixreg_alpha", "oreo_lr"):
+        for name in ("point_temperature", "mixreg_alpha", "oreo_lr", "frame_cache_gb"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"`{name}` must be > 0. Got {getattr(self, name)}.")
         if not 0 <= self.dropout_p < 1:

@@ -42,8 +42,11 @@ def batched_gradcam_pp(
     Returns:
         One (B, h, w) map per layer, and the classes used.
     """
-    with torch.enable_grad():
-        leaves = [a.detach().requires_grad_(True) for a in activations]
+    # fp32 behind the target layer even under autocast: the layers there are small, and alpha's cubes
+    # and the min-max normalisation need more than bf16's 8 mantissa bits.
+    device_type = activations[0].device.type
+    with torch.enable_grad(), torch.autocast(device_type, enabled=False):
+        leaves = [a.detach().float().requires_grad_(True) for a in activations]
         logits = logits_fn(leaves)
         if classes is None:
             classes = logits.argmax(dim=1)

@@ -10,6 +10,7 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 from torch import Tensor, nn
 
 from .configuration_point_bc import PointBCConfig
+from .frame_cache import FrameStore, hold_dataset_frames
 from .gradcam import batched_gradcam_pp
 from .impala import ImpalaEncoder
 from .regularizers import StepContext, make_regularizer
@@ -87,11 +88,11 @@ class PointBCModel(nn.Module):
                 if key not in keys
             }
 
-        def logits_fn(leaves: list[Tensor]) -> Tensor:
-            feats = dict(fixed)
+        def logits_fn(leaves: list[Tensor]) -> Tensor:  # runs in fp32 (batched_gradcam_pp)
+            feats = {key: f.float() for key, f in fixed.items()}
             for key, leaf in zip(keys, leaves, strict=True):
                 feats[key] = self.encoder(key).head(leaf, relu_applied=after_relu)
-            return self.logits(feats, state)
+            return self.logits(feats, None if state is None else state.float())
 
         maps, _ = batched_gradcam_pp([fmaps[key] for key in keys], logits_fn, classes)
         return dict(zip(keys, maps, strict=True))
@@ -109,12 +110,17 @@ class PointBCPolicy(PreTrainedPolicy):
         torch.set_flush_denormal(True)
         config.validate_features()
         self.config = config
+        meta = kwargs.get("dataset_meta")
         stats = kwargs.get("dataset_stats")
-        if stats is None and kwargs.get("dataset_meta") is not None:
-            stats = kwargs["dataset_meta"].stats
+        if stats is None and meta is not None:
+            stats = meta.stats
         check_action_range(config, stats)
         self.model = PointBCModel(config)
         self.regularizer = make_regularizer(config, self.model)
+        # Not a buffer: the frames stay out of checkpoints; moved to the batch's device on first use.
+        self.frames: FrameStore | None = None
+        if config.frame_cache and meta is not None:
+            self.frames = hold_dataset_frames(meta, self.model.image_keys, config.frame_cache_gb)
         # Optimizer steps done; a buffer, so warm-up and target syncs survive checkpoint resume.
         self.register_buffer("n_steps", torch.zeros((), dtype=torch.long))
 
@@ -125,7 +131,15 @@ class PointBCPolicy(PreTrainedPolicy):
         return None
 
     def _images(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
-        return {key: batch[key] for key in self.model.image_keys}
+        """The batch's images, or the held frames of its `index` when LeRobot's reader left them out."""
+        keys = self.model.image_keys
+        if all(key in batch for key in keys):
+            return {key: batch[key] for key in keys}
+        if self.frames is None or "index" not in batch:
+            missing = [key for key in keys if key not in batch]
+            raise KeyError(f"the batch lacks the image features {missing} (and no held frames replace them)")
+        self.frames = self.frames.to(batch["index"].device)
+        return self.frames.images(batch["index"])
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs: Any) -> Tensor:

@@ -54,7 +54,7 @@ class MapCache:
         return self.maps[index], self.valid[index]
 
     def store(self, index: Tensor, maps: Tensor) -> None:
-        self.maps[index] = maps
+        self.maps[index] = maps.to(self.maps.dtype)
         self.valid[index] = True
 
     def clear(self) -> None:
@@ -142,17 +142,20 @@ class PointRegularizer(Regularizer):
             return zero, {}
         maps = self.target_maps(ctx)
         penalty, disc_loss, disc_acc = zero, 0.0, 0.0
-        for key in self.keys:
-            points = sample_points(maps[key], self.config.point_sample_n, self.config.point_temperature)
-            features = ctx.features[key]
-            disc = self.disc(key)
-            d_loss, acc = self.train_disc(disc, points, features)
-            disc_loss += d_loss / len(self.keys)
-            disc_acc += acc / len(self.keys)
-            # D is frozen here: the penalty's gradient reaches the encoder only, never D's weights.
-            disc.requires_grad_(False)
-            penalty = penalty + position_penalty(disc, points, features) / len(self.keys)
-            disc.requires_grad_(True)
+        # D, its loss and the penalty run in fp32 under autocast too: D is tiny, and its logits feed
+        # log-sigmoids and BCE, where bf16's rounding would show in the penalty's gradient.
+        with torch.autocast(ctx.logits.device.type, enabled=False):
+            for key in self.keys:
+                points = sample_points(maps[key], self.config.point_sample_n, self.config.point_temperature)
+                features = ctx.features[key].float()
+                disc = self.disc(key)
+                d_loss, acc = self.train_disc(disc, points, features)
+                disc_loss += d_loss / len(self.keys)
+                disc_acc += acc / len(self.keys)
+                # D is frozen here: the penalty's gradient reaches the encoder only, never D's weights.
+                disc.requires_grad_(False)
+                penalty = penalty + position_penalty(disc, points, features) / len(self.keys)
+                disc.requires_grad_(True)
         logs = {"reg_loss": penalty.item(), "disc_loss": disc_loss, "disc_acc": disc_acc}
         return self.config.point_lambda * penalty, logs
 

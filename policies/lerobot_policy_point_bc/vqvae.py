@@ -38,8 +38,9 @@ class VQVAE(nn.Module):
 
     def quantize(self, z: Tensor) -> tuple[Tensor, Tensor]:
         """z (B, D, h, w) -> (nearest codebook vectors (B, D, h, w), their ids (B, h, w))."""
-        flat = z.permute(0, 2, 3, 1).reshape(-1, z.shape[1])  # (B * h * w, D)
-        ids = torch.cdist(flat, self.codebook.weight).argmin(dim=1)
+        flat = z.permute(0, 2, 3, 1).reshape(-1, z.shape[1]).float()  # (B * h * w, D)
+        with torch.autocast(z.device.type, enabled=False):  # bf16 distances would pick wrong codes
+            ids = torch.cdist(flat, self.codebook.weight).argmin(dim=1)
         quantized = self.codebook(ids).view(z.shape[0], z.shape[2], z.shape[3], -1).permute(0, 3, 1, 2)
         return quantized, ids.view(z.shape[0], z.shape[2], z.shape[3])
 
