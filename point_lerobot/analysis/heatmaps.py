@@ -18,25 +18,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
+from point_lerobot.analysis.checkpoint import load_policy  # noqa: E402
 from point_lerobot.envs.magical.tasks import NAMESPACE  # noqa: E402
 
 EVAL_SEED = 1000
 """LeRobot's first evaluation seed: these are the layouts `lerobot-eval` scores."""
-
-
-def load_policy(path: str | Path):
-    """(policy, preprocessor) from a `pretrained_model` folder, as lerobot-eval loads them."""
-    from lerobot.configs.policies import PreTrainedConfig
-    from lerobot.policies.factory import get_policy_class, make_pre_post_processors
-    from lerobot.utils.import_utils import register_third_party_plugins
-
-    register_third_party_plugins()
-    cfg = PreTrainedConfig.from_pretrained(path)
-    cfg.device = "cpu"
-    policy = get_policy_class(cfg.type).from_pretrained(path, config=cfg)
-    policy.eval()
-    preprocessor, _ = make_pre_post_processors(cfg, pretrained_path=str(path))
-    return policy, preprocessor
 
 
 def rollout_maps(policy, preprocessor, task: str, seed: int, times: list[int]) -> list[tuple]:
