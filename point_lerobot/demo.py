@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 from point_lerobot.envs.episode_log import read_episode_log
+from point_lerobot.train_flags import fast_train_flags
 
 TASK = "MR-T1-v0"
 SECONDS_PER_STEP = 0.12
@@ -89,7 +90,7 @@ def main() -> None:
         [_bin("lerobot-train"), "--policy.type=point_bc", "--policy.device=cpu"]
         + [f"--policy.point_warmup_steps={warmup}", f"--policy.target_update_period={warmup}"]
         + [f"--dataset.repo_id=local/{data.name}", f"--dataset.root={data}", f"--output_dir={train}"]
-        + [f"--steps={args.steps}", "--batch_size=64", "--num_workers=0"]
+        + [f"--steps={args.steps}", "--batch_size=64", *fast_train_flags("cpu")]
         + [f"--save_freq={args.steps}", f"--log_freq={max(args.steps // 10, 1)}", "--wandb.enable=false"],
         out / "train.log",
     )
