@@ -1,0 +1,93 @@
+"""`python -m point_lerobot.experiments run GRID --out DIR` and `... report DIR`: a grid file in, results,
+tables and figures out. GRID is a shipped grid's name (smoke, cpu-small, table1, distractors, data-size)
+or a path to a TOML file. Exit codes: 0 done, 1 a cell failed, 2 a bad grid or argument, 130 interrupted.
+"""
+
+import argparse
+import sys
+from pathlib import Path
+
+from point_lerobot.experiments.grid import GridError, shipped_grids
+
+EXIT_USAGE = 2
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m point_lerobot.experiments",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run every cell of a grid that is not done yet")
+    r.add_argument("grid", help=f"a shipped grid ({', '.join(shipped_grids())}) or a TOML file")
+    r.add_argument("--out", type=Path, required=True, help="output folder (rerun the same one to resume)")
+    r.add_argument("--backend", choices=["local", "ray"], default="local")
+    r.add_argument("--parallel", type=int, default=1, help="cells at once; the cores are split among them")
+    r.add_argument(
+        "--ray-address", default=None, help="a Ray cluster (ray.init(address=...)); default: local"
+    )
+    r.add_argument("--ray-num-cpus", type=int, default=None, help="CPUs of a local Ray (default: all)")
+    r.add_argument("--cpus-per-cell", type=int, default=None, help="default: the CPUs / --parallel")
+    r.add_argument(
+        "--gpus-per-cell", type=float, default=None, help="Ray num_gpus per cell (default: 1 when cuda)"
+    )
+    c = sub.add_parser("check", help="check a grid file and list its cells; runs nothing")
+    c.add_argument("grid")
+    rep = sub.add_parser("report", help="write DIR/table.md and the figures from DIR/results.jsonl")
+    rep.add_argument("out", type=Path)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    if args.command == "report":
+        from point_lerobot.experiments.report import ReportError, write_report
+
+        try:
+            paths = write_report(args.out)
+        except ReportError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return EXIT_USAGE
+        print("\n".join(f"wrote {p}" for p in paths))
+        return 0
+
+    from point_lerobot.experiments.grid import load
+
+    try:
+        grid = load(args.grid)
+    except GridError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    if args.command == "check":
+        print(f"grid '{grid.name}' ({grid.path}): {len(grid.cells)} cells, {len(grid.datasets)} datasets")
+        for cell in grid.cells:
+            print(f"  {cell.id}: " + ", ".join(s.name for s in cell.evals))
+        return 0
+    if args.parallel < 1:
+        print(f"error: --parallel must be >= 1; got {args.parallel}", file=sys.stderr)
+        return EXIT_USAGE
+
+    from point_lerobot.experiments.runner import EXIT_INTERRUPTED, DirectoryBusy, run
+
+    try:
+        return run(
+            grid,
+            args.out,
+            backend=args.backend,
+            parallel=args.parallel,
+            ray_address=args.ray_address,
+            ray_num_cpus=args.ray_num_cpus,
+            cpus_per_cell=args.cpus_per_cell,
+            gpus_per_cell=args.gpus_per_cell,
+        )
+    except DirectoryBusy as e:
+        print(f"error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: finished results are kept; rerun the same command to resume {args.out}")
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,282 @@
+"""One cell from start to results, the same function on every backend: train (or resume from the last
+checkpoint), choose the checkpoint (last, or best on validation layouts), evaluate each setting on
+held-out test layouts, and append each results line as soon as it is known."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+
+from point_lerobot import seeds
+from point_lerobot.envs.episode_log import read_episode_log
+from point_lerobot.experiments import commands, results
+from point_lerobot.experiments.grid import Cell, Dataset, EvalSetting
+
+SETPRIV = shutil.which("setpriv")
+"""util-linux: commands get SIGTERM when the process that started them dies (a killed driver leaves no
+training running behind it)."""
+
+
+class CellError(RuntimeError):
+    """A cell's command failed; the message names the cell and the log to read."""
+
+
+def say(message: str) -> None:
+    """One progress line, clear of the progress bar (tqdm.write), forwarded by Ray from its workers."""
+    from tqdm import tqdm
+
+    tqdm.write(f"[{datetime.now():%H:%M:%S}] {message}")
+    sys.stdout.flush()
+
+
+def command_env(threads: int) -> dict[str, str]:
+    return {"HF_HUB_OFFLINE": "1", "OMP_NUM_THREADS": str(threads), "TOKENIZERS_PARALLELISM": "false"}
+
+
+def run_command(cmd: list[str], log: Path, threads: int, what: str, append: bool = False) -> float:
+    """Runs one command with its output in `log`; -> wall seconds. Raises CellError on failure."""
+    env = os.environ | command_env(threads) | {"SDL_AUDIODRIVER": "dummy", "SDL_VIDEODRIVER": "dummy"}
+    prefix = [SETPRIV, "--pdeathsig", "TERM", "--"] if SETPRIV else []
+    start = time.perf_counter()
+    with open(log, "a" if append else "w") as f:
+        f.write(f"$ {' '.join(cmd)}\n")
+        f.flush()
+        done = subprocess.run(prefix + cmd, stdout=f, stderr=subprocess.STDOUT, env=env)
+    if done.returncode:
+        raise CellError(f"{what}: {Path(cmd[0]).name} failed (exit {done.returncode}); see {log}")
+    return time.perf_counter() - start
+
+
+def dataset_paths(out: Path, dataset: Dataset) -> tuple[Path, Path]:
+    """(dataset root, JSON list of its recorded layout seeds: written when the collection is complete)."""
+    root = out / "data" / dataset.key
+    return root, root.with_name(root.name + ".seeds.json")
+
+
+def collect(out: Path, dataset: Dataset, threads: int) -> Path:
+    """Collects a dataset unless it is complete; a collection cut off starts again from scratch."""
+    from point_lerobot.data.recorder import recorded_seeds
+
+    root, seeds_file = dataset_paths(out, dataset)
+    if seeds_file.is_file():
+        return root
+    shutil.rmtree(root, ignore_errors=True)
+    root.parent.mkdir(parents=True, exist_ok=True)
+    log = root.with_name(root.name + ".log")
+    say(f"collecting {dataset.key}")
+    run_command(commands.collect_command(dataset, root, threads), log, threads, f"dataset {dataset.key}")
+    recorded = recorded_seeds(root, commands.REPO_ID_PREFIX + root.name)
+    if len(recorded) != dataset.demos:
+        raise CellError(f"dataset {dataset.key}: {len(recorded)} episodes recorded, {dataset.demos} wanted")
+    seeds_file.write_text(json.dumps(recorded))
+    return root
+
+
+def resolve_device(device: str) -> tuple[str, str]:
+    """(device for --policy.device, a name for the results): "auto" is cuda when torch sees a GPU."""
+    import torch
+
+    if device == "auto":
+        device = "cuda" if torch.cuda.is_available() else "cpu"
+    if device == "cuda":
+        return device, torch.cuda.get_device_name(0)
+    return device, _cpu_name()
+
+
+def _cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return f"cpu: {line.split(':', 1)[1].strip()}, {os.cpu_count()} cores"
+    except OSError:
+        pass
+    return f"cpu: {os.cpu_count()} cores"
+
+
+class CellRun:
+    """The folder `DIR/cells/<id>/` of one cell and what was decided in it."""
+
+    def __init__(self, out: Path, cell: Cell, threads: int):
+        self.out, self.cell, self.threads = out, cell, threads
+        self.dir = out / "cells" / cell.id
+        self.train_dir = self.dir / "train"
+        self.root, self.seeds_file = dataset_paths(out, cell.dataset)
+        self.lines: list[str | list[str]] = []
+
+    def write_commands(self) -> None:
+        text = commands.shell_script(command_env(self.threads), self.lines)
+        (self.dir / "commands.sh").write_text(text)
+
+    def note(self, line: str | list[str]) -> None:
+        self.lines.append(line)
+        self.write_commands()
+
+    def run(self) -> list[dict]:
+        """Everything the cell still lacks; -> the results lines written by this call (the caller prints
+        the end line: Ray may drop a worker's last lines when the run ends)."""
+        cell = self.cell
+        self.dir.mkdir(parents=True, exist_ok=True)
+        done = results.done_settings(self.out, cell.id)
+        todo = [s for s in cell.evals if s.name not in done]
+        if not todo:
+            return []
+        say(f"start {cell.id}")
+        devices = resolve_device(cell.train.device)
+        device = devices[0]
+        self.note(f"dataset (shared by every cell that trains on it; skip when {self.root} exists)")
+        self.note(commands.collect_command(cell.dataset, self.root, self.threads))
+        train_s = self.train(device)
+        step, checkpoint = self.choose_checkpoint(device)
+        accuracy, disc_accuracy = results.training_accuracies((self.dir / "train.log").read_text())
+        written = []
+        for setting in todo:
+            metrics, eval_s = self.evaluate(checkpoint, device, setting)
+            row = self.row(setting, metrics, step, accuracy, disc_accuracy, train_s, eval_s, *devices)
+            results.append(self.out, row)
+            written.append(row)
+        return written
+
+    def train(self, device: str) -> float:
+        fresh = commands.train_command(self.cell, self.root, self.train_dir, device)
+        self.note("training")
+        self.note(fresh)
+        marker = self.dir / "train_done.json"
+        if marker.is_file():
+            return json.loads(marker.read_text())["train_s"]
+        log = self.dir / "train.log"
+        last = self.train_dir / "checkpoints" / "last" / "pretrained_model" / "train_config.json"
+        if last.is_file():
+            cmd = commands.resume_command(self.train_dir)
+            self.note("cut off before; resumed from its last checkpoint with:")
+            self.note(cmd)
+            say(f"resuming {self.cell.id} from {last.parent.parent.name}")
+            seconds = run_command(cmd, log, self.threads, f"cell {self.cell.id}", append=True)
+        else:
+            shutil.rmtree(self.train_dir, ignore_errors=True)
+            seconds = run_command(fresh, log, self.threads, f"cell {self.cell.id}")
+        marker.write_text(json.dumps({"train_s": round(seconds, 1)}))
+        return round(seconds, 1)
+
+    def checkpoints(self) -> dict[int, Path]:
+        found = {}
+        for path in (self.train_dir / "checkpoints").iterdir():
+            if path.name.isdigit() and (path / "pretrained_model").is_dir():
+                found[int(path.name)] = path / "pretrained_model"
+        return dict(sorted(found.items()))
+
+    def choose_checkpoint(self, device: str) -> tuple[int, Path]:
+        """The last checkpoint, or the best on validation layouts (mean score, then progress, then the
+        later step); never chosen on test layouts."""
+        found = self.checkpoints()
+        if self.cell.train.checkpoint == "last":
+            step = max(found)
+            return step, found[step]
+        chosen = self.dir / "checkpoint.json"
+        if chosen.is_file():
+            step = json.loads(chosen.read_text())["step"]
+            self.note(f"checkpoint step {step} was chosen on validation layouts before: see {chosen}")
+            return step, found[step]
+        n = self.cell.eval.validation_episodes
+        scores = {}
+        for step, path in found.items():
+            setting = EvalSetting(f"val_{step}", "validation", n)
+            metrics, _ = self.evaluate(path, device, setting)
+            scores[step] = metrics
+        best = max(scores, key=lambda s: (scores[s]["mean_score"], scores[s]["mean_progress"], s))
+        chosen.write_text(json.dumps({"step": best, "validation": scores}, indent=1))
+        self.note(f"checkpoint chosen on {n} validation layouts: step {best}")
+        return best, found[best]
+
+    def evaluate(self, checkpoint: Path, device: str, setting: EvalSetting) -> tuple[dict, float]:
+        folder = self.dir / ("val" if setting.layouts == "validation" else "eval") / setting.name
+        shutil.rmtree(folder, ignore_errors=True)
+        folder.mkdir(parents=True)
+        layouts = self.seeds_file if setting.layouts == "training" else None
+        first = seeds.VALIDATION.start if setting.layouts == "validation" else seeds.TEST.start
+        cmd = commands.eval_command(self.cell, checkpoint, device, setting, folder, layouts, first)
+        self.note(f"evaluation: {setting.name}")
+        self.note(cmd)
+        seconds = run_command(cmd, folder / "eval.log", self.threads, f"cell {self.cell.id}")
+        episodes = read_episode_log(folder / "episodes.jsonl")
+        played = sorted(e["seed"] for e in episodes)
+        if setting.layouts == "training":
+            expected = list(range(seeds.LEROBOT_EVAL_SEED, seeds.LEROBOT_EVAL_SEED + setting.episodes))
+        else:
+            expected = list(range(first, first + setting.episodes))
+            allowed = seeds.VALIDATION if setting.layouts == "validation" else seeds.TEST
+            dataset_seeds = json.loads(self.seeds_file.read_text())
+            seeds.assert_held_out(played, dataset_seeds, allowed, f"cell {self.cell.id} {setting.name}")
+        if played != expected:
+            raise CellError(
+                f"cell {self.cell.id} {setting.name}: the episode log holds seeds {played[:3]}... "
+                f"({len(played)} episodes), {setting.episodes} from {expected[0]} were wanted; see {folder}"
+            )
+        n = len(episodes)
+        metrics = {
+            "n_episodes": n,
+            "successes": sum(bool(e["is_success"]) for e in episodes),
+            "success": round(sum(bool(e["is_success"]) for e in episodes) / n, 4),
+            "mean_score": round(sum(e["score"] for e in episodes) / n, 4),
+            "mean_progress": round(sum(e["progress"] for e in episodes) / n, 4),
+        }
+        return metrics, round(seconds, 1)
+
+    def row(
+        self,
+        setting: EvalSetting,
+        metrics: dict,
+        step: int,
+        accuracy: float | None,
+        disc_accuracy: float | None,
+        train_s: float,
+        eval_s: float,
+        device: str,
+        device_name: str,
+    ) -> dict:
+        c, d = self.cell, self.cell.dataset
+        return {
+            "grid": c.grid,
+            "cell": c.id,
+            "task": d.task,
+            "regularizer": c.regularizer.name,
+            "label": c.regularizer.tag,
+            "overrides": c.overrides,
+            "seed": c.seed,
+            "demos": d.demos,
+            "noise": d.noise,
+            "data_seed": d.seed,
+            "view": d.view,
+            "image_size": d.image_size,
+            "steps": c.train.steps,
+            "batch_size": c.train.batch_size,
+            "amp": c.train.amp,
+            "setting": setting.name,
+            "layouts": setting.layouts,
+            "n_distractors": c.task.n_distractors if setting.n_distractors is None else setting.n_distractors,
+            **metrics,
+            "train_acc": accuracy,
+            "disc_acc": disc_accuracy,
+            "checkpoint": c.train.checkpoint,
+            "checkpoint_step": step,
+            "train_s": train_s,
+            "eval_s": eval_s,
+            "device": device,
+            "device_name": device_name,
+            "finished_at": datetime.now().isoformat(timespec="seconds"),
+        }
+
+
+def summary(rows: list[dict]) -> str:
+    if not rows:
+        return "already done"
+    return ", ".join(f"{r['setting']} success {r['success']:.2f} score {r['mean_score']:.2f}" for r in rows)
+
+
+def run_cell(out: Path, cell: Cell, threads: int) -> tuple[list[dict], float]:
+    """The backends' task: runs what the cell still lacks, -> (its new results lines, wall seconds)."""
+    start = time.perf_counter()
+    return CellRun(out, cell, threads).run(), time.perf_counter() - start

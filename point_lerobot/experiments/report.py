@@ -1,0 +1,278 @@
+"""`report DIR`: DIR/table.md in the paper's Table 1 layout (mean +- 95% interval over seeds, the pooled
+episode-level interval and the paper's number beside each), a bar chart, and the distractor (Figure 5)
+and data-size (Figure 6) line figures when the grid has those axes."""
+
+from collections import defaultdict
+from dataclasses import dataclass
+from datetime import datetime
+from pathlib import Path
+
+from point_lerobot.experiments import results
+from point_lerobot.experiments.stats import Interval, t_interval, wilson
+
+PAPER_TABLE1 = {
+    "MR-T1-v0": {"none": 0.09, "dropout": 0.28, "crop": 0.42, "cutout": 0.19, "mixreg": 0.26, "oreo": 0.21,
+                 "clop": 0.16, "point": 0.63},
+    "MR-T1D-v0": {"none": 0.19, "dropout": 0.32, "crop": 0.44, "cutout": 0.27, "mixreg": 0.41, "oreo": 0.27,
+                  "clop": 0.21, "point": 0.60},
+    "MR-T2-v0": {"none": 0.25, "dropout": 0.48, "crop": 0.46, "cutout": 0.43, "mixreg": 0.44, "oreo": 0.37,
+                 "clop": 0.32, "point": 0.75},
+    "MR-T2D-v0": {"none": 0.27, "dropout": 0.35, "crop": 0.38, "cutout": 0.32, "mixreg": 0.33, "oreo": 0.27,
+                  "clop": 0.23, "point": 0.70},
+    "MR-T3-v0": {"none": 0.23, "dropout": 0.51, "crop": 0.47, "cutout": 0.32, "mixreg": 0.48, "oreo": 0.42,
+                 "clop": 0.35, "point": 0.66},
+}  # fmt: skip
+"""Table 1 of "Spatial Generalization of Visual Imitation Learning with Position-Invariant Regularization"
+(ICLR 2023 submission; POINT at the RSS 2023 Symmetry workshop): success rate = targets in the goal /
+targets, 3 seeds, human demos (50 for MR-T1, 100 for the others). Copied from ../shared/POINT.md."""
+PAPER_ORDER = ("none", "dropout", "crop", "cutout", "mixreg", "oreo", "clop", "point")
+PAPER_NAMES = dict(
+    zip(PAPER_ORDER, ("Vanilla", "Dropout", "Crop", "Cutout", "MixReg", "OREO", "CLOP", "POINT"), strict=True)
+)
+METRIC = "mean_score"
+"""The paper's success rate is the mean score (targets in the goal / targets); `success` is the share of
+fully solved episodes, the same for one target."""
+
+
+class ReportError(ValueError):
+    """Nothing to report."""
+
+
+@dataclass
+class Group:
+    """The seeds of one (dataset, regularizer, evaluation setting)."""
+
+    task: str
+    demos: int
+    label: str
+    regularizer: str
+    setting: str
+    layouts: str
+    n_distractors: int
+    rows: list[dict]
+
+    @property
+    def seeds(self) -> list[int]:
+        return sorted(r["seed"] for r in self.rows)
+
+    def over_seeds(self, metric: str = METRIC) -> Interval | None:
+        return t_interval([r[metric] for r in self.rows])
+
+    def pooled(self, metric: str = METRIC) -> Interval:
+        n = sum(r["n_episodes"] for r in self.rows)
+        mean = sum(r[metric] * r["n_episodes"] for r in self.rows) / n
+        return wilson(mean, n)
+
+    def mean(self, key: str) -> float | None:
+        values = [r[key] for r in self.rows if r.get(key) is not None]
+        return sum(values) / len(values) if values else None
+
+
+def groups(rows: list[dict]) -> list[Group]:
+    by_key: dict[tuple, list[dict]] = defaultdict(list)
+    for r in rows:
+        key = (r["task"], r["demos"], r["noise"], r["view"], r["image_size"], r["label"], r["setting"])
+        by_key[key].append(r)
+    return [
+        Group(k[0], k[1], k[5], v[0]["regularizer"], k[6], v[0]["layouts"], v[0]["n_distractors"], v)
+        for k, v in by_key.items()
+    ]
+
+
+def _label_order(labels: set[str], regularizer_of: dict[str, str]) -> list[str]:
+    rank = {name: i for i, name in enumerate(PAPER_ORDER)}
+    return sorted(labels, key=lambda lab: (rank.get(regularizer_of[lab], len(rank)), lab))
+
+
+def _fmt(value: float | None, digits: int = 2) -> str:
+    return "-" if value is None else f"{value:.{digits}f}"
+
+
+def cell_text(g: Group) -> str:
+    """`0.31 +- 0.05 [0.27, 0.36]`: mean over seeds +- the t half-width, then the pooled interval."""
+    seeds = g.over_seeds()
+    pooled = g.pooled()
+    spread = f" +- {seeds.half_width:.2f}" if seeds else ""
+    return f"{pooled.mean:.2f}{spread} [{pooled.low:.2f}, {pooled.high:.2f}]"
+
+
+def _paper(g: Group, default_distractors: dict[str, int]) -> float | None:
+    if g.layouts != "test" or g.n_distractors != default_distractors.get(g.task, g.n_distractors):
+        return None
+    return PAPER_TABLE1.get(g.task, {}).get(g.regularizer)
+
+
+def table_markdown(rows: list[dict], out: Path) -> str:
+    gs = groups(rows)
+    grid = rows[0]["grid"]
+    default_distractors = {
+        r["task"]: r["n_distractors"] for r in rows if r["setting"] in ("test", "training")
+    }
+    regularizer_of = {g.label: g.regularizer for g in gs}
+    labels = _label_order({g.label for g in gs}, regularizer_of)
+    n_cells = len({r["cell"] for r in rows})
+    lines = [
+        f"# Grid '{grid}': results",
+        "",
+        f"{n_cells} cells, {len(rows)} results lines from `{out / results.RESULTS}`, "
+        f"written {datetime.now():%Y-%m-%d %H:%M}.",
+        "",
+        "Each entry: mean score (targets in the goal / targets, the paper's success rate) on held-out "
+        "layouts, pooled over seeds; `+- h` is the half-width of the 95% t-interval of the mean over "
+        "training seeds (absent with one seed); `[low, high]` is the pooled episode-level 95% Wilson "
+        "interval (conservative for fractional scores). *paper* is Table 1 of the POINT paper (human "
+        "demos: 50 for MR-T1, 100 for the others; 3 seeds).",
+    ]
+    settings = list(dict.fromkeys(g.setting for g in gs))
+    for setting in settings:
+        sub = [g for g in gs if g.setting == setting]
+        first = sub[0]
+        what = {
+            "test": "held-out test layouts",
+            "training": "the dataset's own training layouts",
+        }.get(first.layouts, first.layouts)
+        title = f"## {setting}: {what}" + (
+            f", {first.n_distractors} distractors" if setting.startswith("test_d") else ""
+        )
+        cols = [lab for lab in labels if any(g.label == lab for g in sub)]
+        lines += [
+            "",
+            title,
+            "",
+            "| task | demos | " + " | ".join(_column(c, regularizer_of) for c in cols) + " |",
+        ]
+        lines.append("|---|---|" + "---|" * len(cols))
+        for task, demos in dict.fromkeys((g.task, g.demos) for g in sub):
+            entries = []
+            for lab in cols:
+                found = [g for g in sub if (g.task, g.demos, g.label) == (task, demos, lab)]
+                if not found:
+                    entries.append("")
+                    continue
+                paper = _paper(found[0], default_distractors)
+                note = f"; *paper {paper:.2f}*" if paper is not None else ""
+                entries.append(cell_text(found[0]) + note)
+            lines.append(f"| {task} | {demos} | " + " | ".join(entries) + " |")
+    lines += ["", "## Every group", ""]
+    lines.append(
+        "| task | demos | regularizer | setting | seeds | episodes | success | mean score | progress "
+        "| train acc. | D acc. | checkpoint steps | train s | eval s | device |"
+    )
+    lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for g in gs:
+        fields = [g.task, g.demos, g.label, g.setting, ",".join(map(str, g.seeds))]
+        fields += [sum(r["n_episodes"] for r in g.rows), _fmt(g.mean("success")), _fmt(g.mean(METRIC))]
+        fields += [_fmt(g.mean("mean_progress")), _fmt(g.mean("train_acc"), 3), _fmt(g.mean("disc_acc"), 3)]
+        fields += [",".join(str(r["checkpoint_step"]) for r in g.rows), _fmt(g.mean("train_s"), 0)]
+        fields += [_fmt(g.mean("eval_s"), 0), g.rows[0]["device_name"]]
+        lines.append("| " + " | ".join(map(str, fields)) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _column(label: str, regularizer_of: dict[str, str]) -> str:
+    name = PAPER_NAMES.get(regularizer_of[label], label)
+    return name if label == regularizer_of[label] else f"{name} ({label})"
+
+
+def _error_bar(g: Group) -> tuple[float, float, float]:
+    """(mean, lower error, upper error): the seeds' t-interval where there are seeds, else Wilson's."""
+    interval = g.over_seeds() or g.pooled()
+    mean = g.pooled().mean
+    return mean, max(0.0, mean - interval.low), max(0.0, interval.high - mean)
+
+
+def bar_chart(rows: list[dict], path: Path, setting: str) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    gs = [g for g in groups(rows) if g.setting == setting]
+    regularizer_of = {g.label: g.regularizer for g in gs}
+    labels = _label_order({g.label for g in gs}, regularizer_of)
+    rows_ = list(dict.fromkeys((g.task, g.demos) for g in gs))
+    width = 0.8 / len(labels)
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.2 * len(rows_) * len(labels) * 0.5 + 2), 4.2))
+    for j, lab in enumerate(labels):
+        xs, means, errors, papers = [], [], [[], []], []
+        for i, (task, demos) in enumerate(rows_):
+            found = [g for g in gs if (g.task, g.demos, g.label) == (task, demos, lab)]
+            if not found:
+                continue
+            mean, low, high = _error_bar(found[0])
+            xs.append(i + (j - (len(labels) - 1) / 2) * width)
+            means.append(mean)
+            errors[0].append(low)
+            errors[1].append(high)
+            papers.append(PAPER_TABLE1.get(task, {}).get(found[0].regularizer))
+        ax.bar(xs, means, width, yerr=errors, capsize=3, label=_column(lab, regularizer_of))
+        paper_x = [x for x, p in zip(xs, papers, strict=True) if p is not None]
+        if paper_x and setting == "test":
+            ax.scatter(
+                paper_x, [p for p in papers if p is not None], marker="_", color="black", s=120, zorder=3
+            )
+    ax.set_xticks(range(len(rows_)), [f"{t}\n{d} demos" for t, d in rows_])
+    ax.set_ylabel("mean score (held-out layouts)")
+    ax.set_ylim(0, 1)
+    ax.set_title(f"{rows[0]['grid']}: {setting} (bars 95% interval; black dashes: the paper's Table 1)")
+    ax.legend(fontsize=8, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def line_figure(points: dict[str, list[tuple[float, Group]]], path: Path, xlabel: str, title: str) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4.2))
+    for label, series in points.items():
+        series = sorted(series, key=lambda p: p[0])
+        bars = [_error_bar(g) for _, g in series]
+        ax.errorbar(
+            [x for x, _ in series],
+            [b[0] for b in bars],
+            yerr=[[b[1] for b in bars], [b[2] for b in bars]],
+            marker="o",
+            capsize=3,
+            label=label,
+        )
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("mean score (held-out layouts)")
+    ax.set_ylim(0, 1)
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def write_report(out: Path) -> list[Path]:
+    rows = results.read(out)
+    if not rows:
+        raise ReportError(f"{out / results.RESULTS}: no results yet (run the grid first)")
+    written = [out / "table.md"]
+    written[0].write_text(table_markdown(rows, out))
+    gs = groups(rows)
+    main_setting = "test" if any(g.setting == "test" for g in gs) else gs[0].setting
+    written.append(bar_chart(rows, out / "table.png", main_setting))
+    distractor_groups = [g for g in gs if g.setting.startswith("test_d")]
+    if len({g.n_distractors for g in distractor_groups}) > 1:
+        points: dict[str, list] = defaultdict(list)
+        for g in distractor_groups:
+            points[f"{g.label} ({g.task})"].append((g.n_distractors, g))
+        written.append(line_figure(points, out / "distractors.png", "distractors at evaluation",
+                                   "trained with the task's distractors (Figure 5)"))  # fmt: skip
+    test_groups = [g for g in gs if g.setting == main_setting]
+    if any(len({g.demos for g in test_groups if g.task == t}) > 1 for t in {g.task for g in test_groups}):
+        most = {t: max(g.demos for g in test_groups if g.task == t) for t in {g.task for g in test_groups}}
+        points = defaultdict(list)
+        for g in test_groups:
+            points[f"{g.label} ({g.task})"].append((100 * g.demos / most[g.task], g))
+        written.append(line_figure(points, out / "data_size.png", "% of the demonstrations",
+                                   "data size (Figure 6)"))  # fmt: skip
+    return written

@@ -1,0 +1,60 @@
+"""`DIR/results.jsonl`: one JSON line per (cell, evaluation setting), appended and fsynced the moment it is
+known, so an interrupted run loses nothing and a rerun knows what is done. Also the figures read from
+LeRobot's training log."""
+
+import fcntl
+import json
+import os
+import re
+from pathlib import Path
+
+RESULTS = "results.jsonl"
+LAST_LOG_LINES = 3
+"""Training accuracies are averaged over this many of the last training log lines that carry them."""
+LOG_LINE = re.compile(r"\bstep:\S+ .*")
+ACC = re.compile(r"(?<![\w])acc:([-+0-9.eE]+)")
+DISC_ACC = re.compile(r"\bdisc_acc:([-+0-9.eE]+)")
+
+
+def append(out: Path, row: dict) -> None:
+    """Appends one line under an exclusive lock (cells of several processes share the file) and fsyncs."""
+    line = (json.dumps(row, sort_keys=False) + "\n").encode()
+    fd = os.open(out / RESULTS, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        os.write(fd, line)
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def read(out: Path) -> list[dict]:
+    """Every complete line; a line cut off by a crash (no newline, bad JSON) is ignored."""
+    path = out / RESULTS
+    if not path.is_file():
+        return []
+    rows = []
+    for line in path.read_text().splitlines():
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue
+    return rows
+
+
+def done_settings(out: Path, cell_id: str) -> set[str]:
+    return {r["setting"] for r in read(out) if r.get("cell") == cell_id}
+
+
+def training_accuracies(train_log: str) -> tuple[float | None, float | None]:
+    """(frame accuracy, discriminator accuracy) at the end of training: the mean over the last
+    LAST_LOG_LINES log lines that carry each (`acc:` and `disc_acc:` from the policy's loss dict; D's
+    accuracy exists only for POINT after its warm-up). None where no line carries it."""
+    lines = LOG_LINE.findall(train_log)
+    return _tail_mean(lines, ACC), _tail_mean(lines, DISC_ACC)
+
+
+def _tail_mean(lines: list[str], pattern: re.Pattern) -> float | None:
+    values = [float(m.group(1)) for line in lines if (m := pattern.search(line))]
+    tail = values[-LAST_LOG_LINES:]
+    return round(sum(tail) / len(tail), 4) if tail else None

@@ -1,0 +1,82 @@
+"""Each cell's command lines are the user's own commands with the grid's settings, evaluation plays only
+held-out test seeds, and the training log's accuracies are read from LeRobot's log lines."""
+
+import subprocess
+from pathlib import Path
+
+from experiments_helpers import write_grid
+
+from point_lerobot import seeds
+from point_lerobot.experiments import commands
+from point_lerobot.experiments.grid import EvalSetting, load
+from point_lerobot.experiments.results import training_accuracies
+
+LOG = """\
+INFO 2026-12-15 21:12:37 ot_train.py:641 step:5 smpl:80 ep:2 epch:0.58 loss:2.733 grdn:2.045 lr:3.0e-04 \
+updt_s:0.092 data_s:0.016 smp/s:148 bc_loss:2.733 acc:0.200 reg_loss:0.000
+INFO 2026-12-15 21:12:37 ot_train.py:641 step:10 smpl:160 ep:5 epch:1.16 loss:1.675 grdn:4.495 lr:3.0e-04 \
+updt_s:0.077 data_s:0.009 smp/s:186 bc_loss:2.360 acc:0.400 reg_loss:-0.686 disc_loss:1.386 disc_acc:0.508
+INFO 2026-12-15 21:12:37 ot_train.py:687 Checkpoint policy after step 10
+INFO 2026-12-15 21:12:38 ot_train.py:641 step:15 smpl:240 ep:7 epch:1.74 loss:1.511 grdn:4.573 lr:3.0e-04 \
+updt_s:0.082 data_s:0.011 smp/s:173 bc_loss:2.204 acc:0.600 reg_loss:-0.693 disc_loss:1.387 disc_acc:0.600
+INFO 2026-12-15 21:12:38 ot_train.py:641 step:20 smpl:320 ep:9 epch:2.32 loss:1.435 grdn:4.459 lr:3.0e-04 \
+updt_s:0.075 data_s:0.010 smp/s:188 bc_loss:2.128 acc:0.800 reg_loss:-0.693 disc_loss:1.387 disc_acc:0.700
+"""
+
+
+def test_training_accuracies_average_the_last_log_lines():
+    acc, disc = training_accuracies(LOG)
+    assert acc == 0.6  # (0.4 + 0.6 + 0.8) / 3: the last three lines, disc_acc not mistaken for acc
+    assert disc == 0.6027  # (0.508 + 0.6 + 0.7) / 3
+    assert training_accuracies(LOG.replace("disc_acc", "x")) == (0.6, None)
+
+
+def test_train_command_has_the_grid_settings_and_no_in_training_eval(tmp_path):
+    cell = load("smoke").cells[1]
+    cmd = commands.train_command(cell, tmp_path / "data", tmp_path / "train", "cpu")
+    assert Path(cmd[0]).name == "lerobot-train"
+    for flag in [
+        "--policy.type=point_bc", "--policy.device=cpu", "--policy.regularizer=point",
+        "--policy.n_actions=18", "--policy.point_warmup_steps=10", "--seed=0", "--steps=20",
+        "--batch_size=16", "--save_freq=10",
+        "--env_eval_freq=0", "--num_workers=0", f"--output_dir={tmp_path / 'train'}",
+    ]:  # fmt: skip
+        assert flag in cmd, flag
+    assert not any(c.startswith("--env.") for c in cmd)
+    assert "--policy.use_amp=true" not in cmd  # the smoke grid sets amp = false for now
+
+
+def test_amp_is_on_by_default_and_overrides_reach_the_policy(tmp_path):
+    grid = write_grid(
+        tmp_path / "g.toml",
+        'tasks = ["PickPlace-v0"]\nregularizers = [{ name = "point", overrides = {'
+        ' point_cameras = ["workspace"], point_cache_maps = false } }]\nseeds = [3]\n',
+    )
+    cell = load(grid).cells[0]
+    cmd = commands.train_command(cell, tmp_path, tmp_path / "t", "cuda")
+    assert {"--policy.use_amp=true", "--policy.n_actions=8", "--policy.point_cameras=[workspace]"} <= set(cmd)
+    assert "--policy.point_cache_maps=false" in cmd and "--policy.device=cuda" in cmd
+    collect = commands.collect_command(cell.dataset, tmp_path / "d", 2)
+    assert collect[collect.index("--env") + 1] == "point_arm" and "--view" not in collect
+
+
+def test_eval_commands_play_held_out_seeds(tmp_path):
+    cell = load("distractors").cells[0]
+    test = commands.eval_command(cell, tmp_path / "ckpt", "cpu", cell.evals[2], tmp_path / "e")
+    assert f"--seed={seeds.TEST.start}" in test and "--env.n_distractors=2" in test
+    assert "--eval.n_episodes=200" in test and "--env.task=MR-T1D-v0" in test
+    assert not any(c.startswith("--env.layout_seeds") for c in test)
+    training = EvalSetting("training", "training", 50)
+    layouts = commands.eval_command(
+        cell, tmp_path / "ckpt", "cpu", training, tmp_path / "e", tmp_path / "s.json"
+    )
+    assert f"--env.layout_seeds={tmp_path / 's.json'}" in layouts and "--seed=1000" in layouts
+
+
+def test_commands_sh_is_valid_bash(tmp_path):
+    cell = load("smoke").cells[0]
+    lines = ["training", commands.train_command(cell, tmp_path / "data dir", tmp_path / "train", "cpu")]
+    script = tmp_path / "commands.sh"
+    script.write_text(commands.shell_script({"OMP_NUM_THREADS": "1"}, lines))
+    assert subprocess.run(["bash", "-n", str(script)]).returncode == 0
+    assert "export OMP_NUM_THREADS=1" in script.read_text() and "'--dataset.root=" in script.read_text()

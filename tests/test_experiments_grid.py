@@ -1,0 +1,142 @@
+"""Grid files: every bad field gets one line naming it and exit code 2 before anything runs; the shipped
+grids expand into the cells the issue names, with stable ids."""
+
+from dataclasses import fields
+from pathlib import Path
+
+import pytest
+from experiments_helpers import experiments, write_grid
+
+from point_lerobot.experiments import catalog
+from point_lerobot.experiments.grid import GridError, load, shipped_grids
+
+GOOD = """
+tasks = ["MR-T1-v0"]
+regularizers = ["none", "point"]
+seeds = [0]
+[train]
+steps = 10
+"""
+
+BAD = {
+    "unknown regularizer": (
+        GOOD.replace('"point"]', '"pointt"]'),
+        "bad.toml: [regularizers[1]] name: unknown regularizer 'pointt'; did you mean 'point'?",
+    ),
+    "unknown field": (
+        GOOD.replace("steps = 10", "stpes = 10"),
+        "bad.toml: [train] stpes: unknown field; did you mean 'steps'?",
+    ),
+    "unknown task": (GOOD.replace("MR-T1-v0", "MR-T9-v0"), "bad.toml: tasks: unknown task 'MR-T9-v0'"),
+    "zero seeds": (GOOD.replace("seeds = [0]", "seeds = []"), "bad.toml: seeds: must be a training seed"),
+    "bad type": (GOOD.replace("steps = 10", 'steps = "many"'), "bad.toml: [train] steps: must be an integer"),
+    "unknown override": (
+        GOOD.replace('"point"]', '{ name = "point", overrides = { point_lamda = 1.0 } }]'),
+        "bad.toml: [regularizers[1]] overrides.point_lamda: unknown point_bc field; "
+        "did you mean 'point_lambda'?",
+    ),
+    "override type": (
+        GOOD.replace('"point"]', '{ name = "point", overrides = { point_lambda = "big" } }]'),
+        "bad.toml: [regularizers[1]] overrides.point_lambda: must be of type float",
+    ),
+    "unknown top-level field": (
+        GOOD + "\n[evaluation]\nepisodes = 5\n",
+        "bad.toml: evaluation: unknown field",
+    ),
+    "bad distractors": (GOOD + "\n[eval]\ndistractors = [7]\n", "bad.toml: [eval] distractors: must list"),
+    "best-val without checkpoints": (
+        GOOD.replace("steps = 10", 'steps = 10\ncheckpoint = "best-val"'),
+        "bad.toml: [train] save_freq: must be in [1, steps)",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_a_bad_grid_gets_one_line_naming_the_field_and_exit_2(tmp_path, case):
+    text, message = BAD[case]
+    out = tmp_path / "out"
+    done = experiments("run", write_grid(tmp_path / "bad.toml", text), "--out", out, timeout=120)
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1, done.stderr
+    assert lines[0].startswith(f"error: {message}"), lines[0]
+    assert not out.exists()  # nothing ran
+
+
+def test_a_missing_grid_names_the_shipped_ones(tmp_path):
+    with pytest.raises(GridError, match="no shipped grid of that name .*smoke"):
+        load("smok")
+
+
+def test_shipped_grids_expand_into_the_cells_of_the_issue():
+    assert shipped_grids() == ["cpu-small", "data-size", "distractors", "smoke", "table1"]
+    counts = {name: len(load(name).cells) for name in shipped_grids()}
+    assert counts == {"smoke": 2, "cpu-small": 24, "table1": 120, "distractors": 9, "data-size": 36}
+    table1 = load("table1")
+    demos = {d.task: d.demos for d in table1.datasets}
+    assert demos == {"MR-T1-v0": 50, "MR-T1D-v0": 100, "MR-T2-v0": 100, "MR-T2D-v0": 100, "MR-T3-v0": 100}
+    assert {c.regularizer.name for c in table1.cells} == set(catalog.regularizers())
+    distractors = load("distractors").cells[0]
+    assert [(s.name, s.n_distractors) for s in distractors.evals] == [
+        ("test_d0", 0), ("test_d1", 1), ("test_d2", 2), ("test_d3", 3)
+    ]  # fmt: skip
+    assert sorted({c.dataset.demos for c in load("data-size").cells}) == [25, 50, 75, 100]
+    assert len({c.dataset.seed for c in load("data-size").cells}) == 1  # nested: prefixes of one stream
+
+
+def test_cell_ids_are_stable_and_unique():
+    first, again = load("smoke"), load("smoke")
+    assert (
+        [c.id for c in first.cells]
+        == [c.id for c in again.cells]
+        == [
+            "MR-T1-v0_n4_dart0.1_allo64_none_s0",
+            "MR-T1-v0_n4_dart0.1_allo64_point_s0",
+        ]
+    )
+    ids = [c.id for c in load("table1").cells]
+    assert len(set(ids)) == len(ids)
+    assert len(load("smoke").datasets) == 1  # both regularizers share one dataset
+
+
+def test_a_lambda_sweep_is_a_grid(tmp_path):
+    path = write_grid(
+        tmp_path / "sweep.toml",
+        GOOD.replace('"point"]', '{ name = "point", sweep = { point_lambda = [0.1, 1.0, 10.0] } }]'),
+    )
+    cells = load(path).cells
+    assert [c.regularizer.tag for c in cells] == [
+        "none", "point-point_lambda=0.1", "point-point_lambda=1.0", "point-point_lambda=10.0"
+    ]  # fmt: skip
+    assert cells[1].overrides == {"point_lambda": 0.1}
+
+
+def test_two_identical_entries_are_refused(tmp_path):
+    path = write_grid(tmp_path / "twice.toml", GOOD.replace('"point"]', '"point", "point"]'))
+    with pytest.raises(
+        GridError, match="regularizers: two entries give the same cell .*; give each a `label`"
+    ):
+        load(path)
+
+
+def test_the_catalog_reads_the_policy_without_importing_it():
+    """point_lerobot may not import the policy package; the names it reads from its source must match."""
+    from lerobot_policy_point_bc.configuration_point_bc import PointBCConfig
+    from lerobot_policy_point_bc.regularizers import REGULARIZERS
+
+    assert catalog.regularizers() == tuple(REGULARIZERS)
+    own = {f.name for f in fields(PointBCConfig)}
+    assert set(catalog.policy_fields()) <= own
+    assert {"point_lambda", "dropout_p", "target_update_period"} <= set(catalog.policy_fields())
+
+
+def test_tasks_are_the_registered_gym_ids():
+    tasks = catalog.tasks()
+    assert {"MR-T1-v0", "MR-T1D-v0", "MR-T3D-v0", "PickPlace-v0"} <= set(tasks)
+    assert tasks["PickPlace-v0"].env_type == "point_arm" and tasks["PickPlace-v0"].n_actions == 8
+    assert tasks["MR-T1D-v0"].env_type == "magical" and tasks["MR-T1D-v0"].n_distractors == 1
+
+
+def test_grid_files_ship_as_package_data():
+    pyproject = (Path(__file__).parents[1] / "pyproject.toml").read_text()
+    assert '"point_lerobot.experiments" = ["grids/*.toml"]' in pyproject

@@ -1,0 +1,79 @@
+"""`report`: the intervals on a results file whose answer is known, the paper's column, and the figures
+for the distractor and data-size axes."""
+
+import json
+
+import pytest
+from experiments_helpers import experiments
+
+from point_lerobot.experiments.report import PAPER_TABLE1, write_report
+from point_lerobot.experiments.stats import t_interval, wilson
+
+
+def row(**fields) -> dict:
+    base = {
+        "grid": "g", "cell": "c", "task": "MR-T1-v0", "regularizer": "none", "label": "none", "overrides": {},
+        "seed": 0, "demos": 50, "noise": 0.1, "data_seed": 100000, "view": "allo", "image_size": 64,
+        "steps": 10, "batch_size": 8, "amp": False, "setting": "test", "layouts": "test", "n_distractors": 0,
+        "n_episodes": 100, "successes": 0, "success": 0.0, "mean_score": 0.0, "mean_progress": 0.0,
+        "train_acc": 0.9, "disc_acc": None, "checkpoint": "last", "checkpoint_step": 10, "train_s": 1.0,
+        "eval_s": 1.0, "device": "cpu", "device_name": "cpu: test",
+    }  # fmt: skip
+    return base | fields
+
+
+def write(tmp_path, rows):
+    (tmp_path / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+
+
+def test_interval_math():
+    seeds = t_interval([0.2, 0.4, 0.6])
+    assert seeds.mean == pytest.approx(0.4) and seeds.half_width == pytest.approx(4.302653 * 0.2 / 3**0.5)
+    assert t_interval([0.3]) is None
+    pooled = wilson(0.4, 300)  # 120 of 300
+    assert (pooled.low, pooled.high) == pytest.approx((0.3462, 0.4564), abs=1e-4)
+    assert wilson(0.0, 20).low == 0.0 and wilson(0.0, 20).high == pytest.approx(0.1611, abs=1e-4)
+
+
+def test_table_md_has_the_intervals_and_the_paper_column(tmp_path):
+    rows = []
+    for seed, score in enumerate([0.2, 0.4, 0.6]):
+        for reg in ("none", "point"):
+            cell = f"{reg}_s{seed}"
+            rows.append(
+                row(cell=cell, seed=seed, regularizer=reg, label=reg, mean_score=score, success=score)
+            )
+            rows.append(row(cell=cell, seed=seed, regularizer=reg, label=reg, setting="training",
+                            layouts="training", n_episodes=50, mean_score=0.5, success=0.5))  # fmt: skip
+    write(tmp_path, rows)
+    paths = write_report(tmp_path)
+    table = (tmp_path / "table.md").read_text()
+    assert [p.name for p in paths] == ["table.md", "table.png"]
+    assert "| task | demos | Vanilla | POINT |" in table
+    paper = PAPER_TABLE1["MR-T1-v0"]["none"]
+    assert f"| MR-T1-v0 | 50 | 0.40 +- 0.50 [0.35, 0.46]; *paper {paper:.2f}* |" in table
+    assert "*paper 0.63*" in table
+    training = table.split("## training")[1].split("##")[0]
+    assert "paper" not in training  # the paper's numbers are for held-out layouts only
+    assert (tmp_path / "table.png").stat().st_size > 10_000
+
+
+def test_distractor_and_data_size_figures(tmp_path):
+    rows = []
+    for k in range(4):
+        setting = {"setting": f"test_d{k}", "n_distractors": k}
+        rows.append(row(cell="a", task="MR-T1D-v0", mean_score=0.5 - k / 10, **setting))
+    for demos in (25, 50, 75, 100):
+        rows.append(row(cell=f"n{demos}", demos=demos, mean_score=demos / 200))
+    write(tmp_path, rows)
+    names = [p.name for p in write_report(tmp_path)]
+    assert names == ["table.md", "table.png", "distractors.png", "data_size.png"]
+
+
+def test_report_via_the_command_line(tmp_path):
+    empty = experiments("report", tmp_path, timeout=120)
+    assert empty.returncode == 2 and empty.stderr.startswith("error: ") and "no results yet" in empty.stderr
+    write(tmp_path, [row()])
+    done = experiments("report", tmp_path, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert f"wrote {tmp_path / 'table.md'}" in done.stdout

@@ -1,0 +1,125 @@
+"""`run` end to end through the real commands: a tiny grid in the fast suite (a failed cell is named with
+its log, a finished cell is never rerun, a finished folder does nothing); the shipped smoke grid on the
+local backend and on a local Ray with 2 CPUs, and a run killed during training that resumes (slow)."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from experiments_helpers import ENV, experiments, write_grid
+
+from point_lerobot import seeds
+from point_lerobot.envs.episode_log import read_episode_log
+
+TINY = """
+name = "tiny"
+tasks = ["MR-T1-v0"]
+regularizers = ["none", { name = "dropout", overrides = { dropout_p = 1.5 } }]
+seeds = [0]
+[data]
+demos = 3
+[train]
+steps = 4
+batch_size = 8
+log_freq = 2
+amp = false
+[eval]
+episodes = 3
+batch_size = 3
+training_layouts = 2
+"""
+FIELDS = {
+    "grid", "cell", "task", "regularizer", "overrides", "seed", "demos", "noise", "view", "image_size",
+    "setting", "n_episodes", "success", "mean_score", "mean_progress", "train_acc", "disc_acc",
+    "checkpoint_step", "train_s", "eval_s", "device", "device_name",
+}  # fmt: skip
+
+
+def rows(out: Path) -> list[dict]:
+    return [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines()]
+
+
+def test_a_tiny_grid_runs_names_its_failed_cell_and_never_reruns_a_finished_one(tmp_path):
+    out = tmp_path / "out"
+    grid = write_grid(tmp_path / "tiny.toml", TINY)
+    first = experiments("run", grid, "--out", out, "--parallel", "2")
+    assert first.returncode == 1, first.stdout + first.stderr
+    bad = "MR-T1-v0_n3_dart0.1_allo64_dropout-dropout_p=1.5_s0"
+    assert f"error: cell {bad}: lerobot-train failed" in first.stderr
+    assert str(out / "cells" / bad / "train.log") in first.stderr
+
+    good = "MR-T1-v0_n3_dart0.1_allo64_none_s0"
+    lines = rows(out)
+    assert [(r["cell"], r["setting"]) for r in lines] == [(good, "test"), (good, "training")]
+    assert FIELDS <= set(lines[0]) and lines[0]["n_episodes"] == 3 and lines[1]["n_episodes"] == 2
+    assert lines[0]["checkpoint_step"] == 4 and lines[0]["train_acc"] is not None
+    played = [e["seed"] for e in read_episode_log(out / "cells" / good / "eval" / "test" / "episodes.jsonl")]
+    assert sorted(played) == list(range(seeds.TEST.start, seeds.TEST.start + 3))
+    script = out / "cells" / good / "commands.sh"
+    assert subprocess.run(["bash", "-n", str(script)]).returncode == 0
+    assert "collect.scripted" in script.read_text() and script.read_text().count("lerobot-eval") == 2
+
+    write_grid(grid, TINY.replace(', { name = "dropout", overrides = { dropout_p = 1.5 } }', ""))
+    again = experiments("run", grid, "--out", out)
+    assert again.returncode == 0, again.stderr
+    assert f"all 1 cells of grid 'tiny' are done in {out}; nothing to run" in again.stdout
+    assert len(rows(out)) == 2
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("backend", ["local", "ray"])
+def test_the_smoke_grid_end_to_end(tmp_path, backend):
+    out = tmp_path / backend
+    extra = ["--backend", "ray", "--ray-num-cpus", "2"] if backend == "ray" else []
+    started = time.perf_counter()
+    done = experiments("run", "smoke", "--out", out, "--parallel", "2", *extra)
+    assert done.returncode == 0, done.stdout + done.stderr[-3000:]
+    assert time.perf_counter() - started < 300
+    lines = rows(out)
+    assert {(r["regularizer"], r["setting"]) for r in lines} == {
+        (reg, s) for reg in ("none", "point") for s in ("test", "training")
+    }
+    point = next(r for r in lines if r["regularizer"] == "point")
+    assert point["disc_acc"] is not None and point["checkpoint_step"] in (10, 20)
+    chosen = json.loads((out / "cells" / point["cell"] / "checkpoint.json").read_text())
+    assert set(chosen["validation"]) == {"10", "20"}
+    assert "start MR-T1-v0_n4_dart0.1_allo64_point_s0" in done.stdout + done.stderr
+    again = experiments("run", "smoke", "--out", out, *extra)
+    assert "all 2 cells of grid 'smoke' are done" in again.stdout and again.returncode == 0
+    report = experiments("report", out)
+    assert report.returncode == 0, report.stderr
+    assert "*paper 0.63*" in (out / "table.md").read_text() and (out / "table.png").is_file()
+
+
+@pytest.mark.slow
+def test_a_run_killed_during_training_resumes_from_its_last_checkpoint(tmp_path):
+    out = tmp_path / "out"
+    grid = write_grid(
+        tmp_path / "long.toml",
+        TINY.replace(', { name = "dropout", overrides = { dropout_p = 1.5 } }', "").replace(
+            "steps = 4", "steps = 400\nsave_freq = 20"
+        ),
+    )
+    env = os.environ | ENV | {"OMP_NUM_THREADS": "1"}
+    cmd = [sys.executable, "-m", "point_lerobot.experiments", "run", str(grid), "--out", str(out)]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    cell = out / "cells" / "MR-T1-v0_n3_dart0.1_allo64_none_s0"
+    deadline = time.time() + 300
+    while not (cell / "train" / "checkpoints" / "000020").is_dir():
+        assert time.time() < deadline and proc.poll() is None
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGKILL)  # the driver dies at once; its lerobot-train gets SIGTERM
+    proc.wait()
+    assert not (out / "results.jsonl").exists()
+    resumed = experiments("run", grid, "--out", out)
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    log = (cell / "train.log").read_text()
+    assert "--resume=true" in log and "Resuming data order" in log
+    assert "cut off before; resumed" in (cell / "commands.sh").read_text()
+    assert {r["setting"] for r in rows(out)} == {"test", "training"}
+    assert rows(out)[0]["checkpoint_step"] == 400
