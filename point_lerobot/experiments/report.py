@@ -214,7 +214,9 @@ def bar_chart(rows: list[dict], path: Path, setting: str) -> Path:
     ax.set_xticks(range(len(rows_)), [f"{t}\n{d} demos" for t, d in rows_])
     ax.set_ylabel("mean score (held-out layouts)")
     ax.set_ylim(0, 1)
-    ax.set_title(f"{rows[0]['grid']}: {setting} (bars 95% interval; black dashes: the paper's Table 1)")
+    ax.set_title(
+        f"{rows[0]['grid']}: {setting}\n(error bars: 95% interval; dashes: the paper's Table 1)", fontsize=9
+    )
     ax.legend(fontsize=8, ncol=2)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
