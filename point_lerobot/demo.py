@@ -99,7 +99,8 @@ def main() -> None:
     checkpoint = train / "checkpoints" / "last" / "pretrained_model"
     t = _stage(3, f"evaluating on {args.eval_episodes} unseen layouts with lerobot-eval", 40)
     _run(
-        [_bin("lerobot-eval"), f"--policy.path={checkpoint}", "--policy.device=cpu", "--env.type=magical"]
+        [_bin("lerobot-eval"), f"--policy.path={checkpoint}", "--policy.device=cpu", "--policy.use_amp=false"]
+        + ["--env.type=magical"]
         + [f"--env.task={TASK}", f"--env.episode_log={evaluation / 'episodes.jsonl'}"]
         + [f"--eval.n_episodes={args.eval_episodes}", "--eval.batch_size=25", "--eval.use_async_envs=false"]
         + [f"--output_dir={evaluation}"],

@@ -10,6 +10,7 @@ from point_lerobot import seeds
 from point_lerobot.experiments import commands
 from point_lerobot.experiments.grid import EvalSetting, load
 from point_lerobot.experiments.results import training_accuracies
+from point_lerobot.train_flags import fast_train_flags
 
 LOG = """\
 INFO 2026-12-15 21:12:37 ot_train.py:641 step:5 smpl:80 ep:2 epch:0.58 loss:2.733 grdn:2.045 lr:3.0e-04 \
@@ -43,7 +44,16 @@ def test_train_command_has_the_grid_settings_and_no_in_training_eval(tmp_path):
     ]:  # fmt: skip
         assert flag in cmd, flag
     assert not any(c.startswith("--env.") for c in cmd)
-    assert "--policy.use_amp=true" not in cmd  # the smoke grid sets amp = false for now
+    assert fast_train_flags("cpu")[0] in cmd  # amp on by default: bf16 where this CPU has it natively
+
+
+def test_amp_false_trains_in_fp32(tmp_path):
+    grid = write_grid(
+        tmp_path / "g.toml",
+        'tasks = ["MR-T1-v0"]\nregularizers = ["none"]\nseeds = [0]\n[train]\namp = false\n',
+    )
+    cmd = commands.train_command(load(grid).cells[0], tmp_path, tmp_path / "t", "cuda")
+    assert "--policy.use_amp=false" in cmd and "--num_workers=0" in cmd
 
 
 def test_amp_is_on_by_default_and_overrides_reach_the_policy(tmp_path):
@@ -65,6 +75,7 @@ def test_eval_commands_play_held_out_seeds(tmp_path):
     test = commands.eval_command(cell, tmp_path / "ckpt", "cpu", cell.evals[2], tmp_path / "e")
     assert f"--seed={seeds.TEST.start}" in test and "--env.n_distractors=2" in test
     assert "--eval.n_episodes=200" in test and "--env.task=MR-T1D-v0" in test
+    assert "--policy.use_amp=false" in test  # scored in fp32 whatever trained it
     assert not any(c.startswith("--env.layout_seeds") for c in test)
     training = EvalSetting("training", "training", 50)
     layouts = commands.eval_command(

@@ -9,6 +9,7 @@ from pathlib import Path
 from point_lerobot import seeds
 from point_lerobot.experiments import catalog
 from point_lerobot.experiments.grid import Cell, Dataset, EvalSetting, flag_value
+from point_lerobot.train_flags import fast_train_flags
 
 BIN = Path(sys.executable).parent
 REPO_ID_PREFIX = "local/"
@@ -28,10 +29,11 @@ def train_command(cell: Cell, root: Path, output_dir: Path, device: str) -> list
     t = cell.train
     cmd = [str(BIN / "lerobot-train"), "--policy.type=point_bc", f"--policy.device={device}"]
     cmd += [f"--policy.regularizer={cell.regularizer.name}", f"--policy.n_actions={cell.task.n_actions}"]
-    cmd += ["--policy.use_amp=true"] if t.amp else []
+    # amp: bf16 where the device runs it natively (train_flags), as fast as this machine trains.
+    cmd += fast_train_flags(device) if t.amp else ["--policy.use_amp=false", "--num_workers=0"]
     cmd += [f"--policy.{k}={flag_value(v)}" for k, v in sorted(cell.overrides.items())]
     cmd += [f"--dataset.repo_id={REPO_ID_PREFIX}{root.name}", f"--dataset.root={root}"]
-    cmd += [f"--seed={cell.seed}", f"--steps={t.steps}", f"--batch_size={t.batch_size}", "--num_workers=0"]
+    cmd += [f"--seed={cell.seed}", f"--steps={t.steps}", f"--batch_size={t.batch_size}"]
     cmd += [f"--save_freq={t.save_freq or t.steps}", f"--log_freq={t.log_freq}", "--env_eval_freq=0"]
     return cmd + ["--wandb.enable=false", f"--output_dir={output_dir}"]
 
@@ -56,6 +58,7 @@ def eval_command(
     dataset's i-th layout."""
     task, d = cell.task, cell.dataset
     cmd = [str(BIN / "lerobot-eval"), f"--policy.path={checkpoint}", f"--policy.device={device}"]
+    cmd += ["--policy.use_amp=false"]  # the fp32 weights scored in fp32, whatever precision trained them
     cmd += [f"--env.type={task.env_type}", f"--env.task={d.task}", f"--env.image_size={d.image_size}"]
     cmd += [f"--env.view={d.view}"] if task.has_view else []
     cmd += [f"--env.n_distractors={setting.n_distractors}"] if setting.n_distractors is not None else []
