@@ -21,8 +21,9 @@ from point_lerobot.envs.episode_log import read_episode_log
 from point_lerobot.train_flags import fast_train_flags
 
 TASK = "MR-T1-v0"
-SECONDS_PER_STEP = 0.12
-"""Measured on a 2-core CPU at batch 64 with POINT on (benchmarks/RESULTS.md); for the time estimate."""
+SECONDS_PER_STEP = 0.075
+"""Measured on a 2-core CPU at batch 64 with POINT on, bf16 and the frame cache (benchmarks/RESULTS.md);
+for the time estimate."""
 
 
 def _bin(name: str) -> str:
