@@ -111,6 +111,22 @@ def test_a_lambda_sweep_is_a_grid(tmp_path):
     assert cells[1].overrides == {"point_lambda": 0.1}
 
 
+def test_a_grid_may_stack_frames_with_the_base_class_n_obs_steps(tmp_path):
+    """`n_obs_steps` is LeRobot's `PreTrainedConfig` field, not declared in PointBCConfig's source."""
+    path = write_grid(
+        tmp_path / "stack.toml",
+        GOOD.replace('"point"]', '{ name = "point", overrides = { n_obs_steps = 4 } }]'),
+    )
+    cells = load(path).cells
+    assert cells[0].overrides == {} and cells[1].overrides == {"n_obs_steps": 4}
+    bad = write_grid(
+        tmp_path / "bad.toml",
+        GOOD.replace('"point"]', '{ name = "point", overrides = { n_obs_steps = 2.5 } }]'),
+    )
+    with pytest.raises(GridError, match="overrides.n_obs_steps: must be of type int"):
+        load(bad)
+
+
 def test_two_identical_entries_are_refused(tmp_path):
     path = write_grid(tmp_path / "twice.toml", GOOD.replace('"point"]', '"point", "point"]'))
     with pytest.raises(

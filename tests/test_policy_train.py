@@ -143,6 +143,50 @@ def test_lerobot_train_then_lerobot_eval(dataset_root, tmp_path):
     assert info["overall"]["n_episodes"] == 1 and 0.0 <= info["overall"]["pc_success"] <= 100.0
 
 
+@pytest.mark.slow
+def test_lerobot_train_then_lerobot_eval_with_stacked_frames(dataset_root, tmp_path):
+    """`--policy.n_obs_steps=4`: training stacks the held frames, evaluation the policy's own queue."""
+    out = tmp_path / "train"
+    train = run_cli(
+        "lerobot-train",
+        [
+            "--policy.type=point_bc",
+            "--policy.n_obs_steps=4",
+            "--dataset.repo_id=local/tiny",
+            f"--dataset.root={dataset_root}",
+            "--steps=4",
+            "--batch_size=8",
+            "--policy.device=cpu",
+            "--num_workers=0",
+            "--log_freq=2",
+            "--save_freq=4",
+            "--policy.point_warmup_steps=2",
+            f"--output_dir={out}",
+        ],
+    )
+    assert train.returncode == 0, train.stderr[-3000:]
+    log = train.stdout + train.stderr
+    assert "point_bc frame cache: 24 frames held" in log and "disc_acc" in log
+    model = out / "checkpoints" / "last" / "pretrained_model"
+    assert json.loads((model / "config.json").read_text())["n_obs_steps"] == 4
+
+    evaluation = run_cli(
+        "lerobot-eval",
+        [
+            f"--policy.path={model}",
+            "--env.type=magical",
+            "--env.task=MR-T1D-v0",
+            "--eval.n_episodes=1",
+            "--eval.batch_size=1",
+            "--policy.device=cpu",
+            f"--output_dir={tmp_path / 'eval'}",
+        ],
+    )
+    assert evaluation.returncode == 0, evaluation.stderr[-3000:]
+    info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
+    assert info["overall"]["n_episodes"] == 1
+
+
 # The log line a regularizer's own training prints once it has engaged (none: the plain BC loss).
 ENGAGED_LOG = {"point": "disc_acc", "oreo": "vq_loss"}
 

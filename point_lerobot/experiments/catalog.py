@@ -16,6 +16,9 @@ POLICY_PACKAGE = "lerobot_policy_point_bc"
 NAMESPACES = ("gym_magical", "gym_point_arm")
 ENGINE_FIELDS = frozenset({"regularizer", "n_actions", "device", "use_amp", "type"})
 """Policy fields the engine sets itself; a grid's overrides may not name them."""
+BASE_FIELDS = {"n_obs_steps": "int"}
+"""Fields of LeRobot's `PreTrainedConfig` that point_bc uses, with their annotation: `PointBCConfig`'s
+source, which the catalog reads, does not declare them."""
 
 
 @dataclass(frozen=True)
@@ -69,10 +72,11 @@ def regularizers() -> tuple[str, ...]:
 
 @cache
 def policy_fields() -> dict[str, str]:
-    """`PointBCConfig`'s own fields -> their annotation as written (`float`, `list[str]`, ...)."""
+    """`PointBCConfig`'s own fields and the `BASE_FIELDS` it uses -> their annotation as written (`float`,
+    `list[str]`, ...)."""
     for node in _policy_source("configuration_point_bc").body:
         if isinstance(node, ast.ClassDef) and node.name == "PointBCConfig":
-            return {
+            return BASE_FIELDS | {
                 item.target.id: ast.unparse(item.annotation)
                 for item in node.body
                 if isinstance(item, ast.AnnAssign) and isinstance(item.target, ast.Name)

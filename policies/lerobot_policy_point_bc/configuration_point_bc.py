@@ -23,6 +23,11 @@ class PointBCConfig(PreTrainedConfig):
     details the POINT paper does not give.
 
     Args:
+        n_obs_steps: Frames per observation (LeRobot's base-class field): each camera's encoder takes the
+            frames t - n + 1 .. t stacked oldest first on channels (n * C), as MAGICAL's `LoRes4E`
+            variants stack 4; training reads the past frames through `observation_delta_indices`
+            (clamped to the episode's first frame, as LeRobot pads) and `select_action` keeps its own
+            queue. `observation.state` is the current one only: MAGICAL's variants stack images alone.
         n_actions: Number of discrete actions (MAGICAL: 18). The dataset's largest action id must be
             smaller; this is checked when the policy is built from dataset statistics.
         feature_dim: Size of each camera's IMPALA feature.
@@ -138,6 +143,8 @@ class PointBCConfig(PreTrainedConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.n_obs_steps < 1:
+            raise ValueError(f"`n_obs_steps` must be at least 1. Got {self.n_obs_steps}.")
         if self.regularizer not in REGULARIZERS:
             raise ValueError(
                 f"`regularizer` must be one of {sorted(REGULARIZERS)}. Got '{self.regularizer}'."
@@ -202,9 +209,15 @@ class PointBCConfig(PreTrainedConfig):
         wanted = {self.camera_names.get(camera, camera) for camera in self.point_cameras}
         return [key for key in self.image_features if key in wanted]
 
+    def encoder_input_shape(self, key: str) -> tuple[int, int, int]:
+        """(n_obs_steps * C, H, W): what the encoder of image `key` takes, its frames stacked on channels."""
+        channels, height, width = self.image_features[key].shape
+        return channels * self.n_obs_steps, height, width
+
     @property
-    def observation_delta_indices(self) -> None:
-        return None
+    def observation_delta_indices(self) -> list[int] | None:
+        """The past frames t - n + 1 .. t, oldest first (the order they are stacked in); None: t alone."""
+        return list(range(1 - self.n_obs_steps, 1)) if self.n_obs_steps > 1 else None
 
     @property
     def action_delta_indices(self) -> None:

@@ -30,7 +30,8 @@ def random_shift(images: Tensor, pad: int, offsets: Tensor | None = None) -> Ten
 
 
 class CropRegularizer(Regularizer):
-    """Random shift of every regularised camera's images, drawn independently per camera and sample."""
+    """Random shift of every regularised camera's images, drawn independently per camera and sample; a
+    sample's stacked frames (`n_obs_steps`, on channels) all move by the same shift."""
 
     def __init__(self, config: "PointBCConfig", model: nn.Module):
         super().__init__(config, model)

@@ -41,7 +41,8 @@ def cutout(images: Tensor, size: int, centres: Tensor | None = None) -> Tensor:
 
 
 class CutoutRegularizer(Regularizer):
-    """Cutout on every regularised camera's images, one hole per camera and sample."""
+    """Cutout on every regularised camera's images, one hole per camera and sample, in the same place on
+    every stacked frame (`n_obs_steps`, on channels)."""
 
     def __init__(self, config: "PointBCConfig", model: nn.Module):
         super().__init__(config, model)

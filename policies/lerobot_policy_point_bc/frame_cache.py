@@ -6,6 +6,8 @@ dataset's image columns once into uint8 tensors (N, H, W, C), kept on the policy
 dataset's metadata so that LeRobot's reader leaves those columns out of every item; `forward` then takes
 each batch's frames from the store by the dataset `index`. Items keep every other column, and a batch
 that does carry images (evaluation, or a dataset with random image transforms) is used as it is.
+With `n_obs_steps` > 1 the store stacks each sample's past frames itself, clamped to the episode's first
+frame exactly as LeRobot's reader clamps its delta indices, so both paths give the same stacks.
 """
 
 import logging
@@ -33,25 +35,42 @@ class HeldFrames:
 
 
 class FrameStore:
-    """uint8 frames of a dataset's image features, indexed by the dataset's absolute frame `index`."""
+    """uint8 frames of a dataset's image features, indexed by the dataset's absolute frame `index`, and
+    each frame's episode start, which bounds how far back a stack of past frames may reach."""
 
-    def __init__(self, frames: dict[str, Tensor]):
+    def __init__(self, frames: dict[str, Tensor], episode_starts: Tensor):
         self.frames = frames  # key -> (N, H, W, C) uint8
+        self.episode_starts = episode_starts  # (N,) long: the index of each frame's episode's first frame
 
     @property
     def nbytes(self) -> int:
-        return sum(f.numel() * f.element_size() for f in self.frames.values())
+        return sum(f.numel() * f.element_size() for f in (*self.frames.values(), self.episode_starts))
 
     def to(self, device: torch.device | str) -> "FrameStore":
         device = torch.device(device)
-        if all(f.device == device for f in self.frames.values()):
+        if self.episode_starts.device == device and all(f.device == device for f in self.frames.values()):
             return self
-        return FrameStore({key: f.to(device) for key, f in self.frames.items()})
+        frames = {key: f.to(device) for key, f in self.frames.items()}
+        return FrameStore(frames, self.episode_starts.to(device))
 
-    def images(self, index: Tensor) -> dict[str, Tensor]:
-        """(B,) dataset indices -> key -> (B, C, H, W) float in [0, 1], channels-last in memory."""
+    def past_indices(self, index: Tensor, n_obs_steps: int) -> Tensor:
+        """(B,) -> (B, n) indices index - n + 1 .. index, each clamped to its episode's first frame: the
+        frames LeRobot's `_get_query_indices` serves for `observation_delta_indices` = range(1 - n, 1)."""
         index = index.reshape(-1).long()
-        return {key: f[index].permute(0, 3, 1, 2).float().div_(255.0) for key, f in self.frames.items()}
+        offsets = torch.arange(1 - n_obs_steps, 1, device=index.device)  # (n,)
+        return torch.maximum(index[:, None] + offsets, self.episode_starts[index][:, None])  # (B, n)
+
+    def images(self, index: Tensor, n_obs_steps: int = 1) -> dict[str, Tensor]:
+        """(B,) dataset indices -> key -> (B, n * C, H, W) float in [0, 1], channels-last in memory: the
+        `n_obs_steps` frames up to each index, oldest first on channels."""
+        past = self.past_indices(index, n_obs_steps)  # (B, n)
+        out = {}
+        for key, f in self.frames.items():
+            stack = f[past]  # (B, n, H, W, C) uint8
+            batch, n, height, width, channels = stack.shape
+            stack = stack.permute(0, 2, 3, 1, 4).reshape(batch, height, width, n * channels)  # (B, H, W, n*C)
+            out[key] = stack.permute(0, 3, 1, 2).float().div_(255.0)  # (B, n * C, H, W)
+        return out
 
 
 def frame_bytes(meta, keys: list[str]) -> int:
@@ -60,12 +79,20 @@ def frame_bytes(meta, keys: list[str]) -> int:
 
 
 def load_frames(root: Path, keys: list[str], shapes: dict[str, tuple[int, ...]]) -> FrameStore:
-    """Decode every frame of `keys` from the dataset's parquet files (PNG bytes inside) once."""
+    """Decode every frame of `keys` from the dataset's parquet files (PNG bytes inside) once, and note each
+    frame's episode start (the smallest `index` of its `episode_index`, LeRobot's `dataset_from_index`)."""
     paths = sorted((Path(root) / "data").glob("*/*.parquet"))
     if not paths:
         raise FileNotFoundError(f"{Path(root) / 'data'} holds no parquet file")
-    indices = [pq.read_table(p, columns=["index"]).column("index").to_numpy() for p in paths]
+    columns = [pq.read_table(p, columns=["index", "episode_index"]) for p in paths]
+    indices = [c.column("index").to_numpy() for c in columns]
     size = int(max(int(i.max()) for i in indices if len(i)) + 1)
+    episodes = np.concatenate([c.column("episode_index").to_numpy() for c in columns])
+    every_index = np.concatenate(indices)
+    first = np.full(int(episodes.max()) + 1, size, dtype=np.int64)  # (E,) each episode's first index
+    np.minimum.at(first, episodes, every_index)
+    episode_starts = np.zeros(size, dtype=np.int64)  # (N,)
+    episode_starts[every_index] = first[episodes]
     frames = {key: np.zeros((size, *shapes[key]), dtype=np.uint8) for key in keys}
     for path, index in zip(paths, indices, strict=True):
         table = pq.read_table(path, columns=keys)
@@ -76,7 +103,8 @@ def load_frames(root: Path, keys: list[str], shapes: dict[str, tuple[int, ...]])
                 if blob is None:
                     raise ValueError(f"{path}: `{key}` of frame {row} has no embedded image bytes")
                 out[row] = decode_png(blob, shapes[key], path, key)
-    return FrameStore({key: torch.from_numpy(f) for key, f in frames.items()})
+    held = {key: torch.from_numpy(f) for key, f in frames.items()}
+    return FrameStore(held, torch.from_numpy(episode_starts))
 
 
 def decode_png(blob: bytes, shape: tuple[int, ...], path: Path, key: str) -> np.ndarray:

@@ -36,7 +36,8 @@ def mixed_cross_entropy(logits: Tensor, actions: Tensor, weights: Tensor, partne
 
 class MixRegRegularizer(Regularizer):
     """Mixes whole observations: every camera with the same weight and partner, so one mixed label fits
-    them all (`point_cameras` does not apply; the state is left unmixed)."""
+    them all (`point_cameras` does not apply; the state is left unmixed). A sample's stacked frames mix
+    with the same frames of its partner, with one weight."""
 
     def __init__(self, config: "PointBCConfig", model: nn.Module):
         super().__init__(config, model)

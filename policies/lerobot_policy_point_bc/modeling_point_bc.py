@@ -1,11 +1,13 @@
 """The `point_bc` policy: a thin LeRobot wrapper (batch keys, loss dict, target syncs) over `PointBCModel`,
 one IMPALA encoder per camera plus a linear head over discrete actions, and the configured regularizer."""
 
+from collections import deque
 from typing import Any
 
 import torch
 import torch.nn.functional as F  # noqa: N812
 from lerobot.policies.pretrained import PreTrainedPolicy
+from lerobot.policies.utils import populate_queues
 from lerobot.utils.constants import ACTION, OBS_STATE
 from torch import Tensor, nn
 
@@ -21,15 +23,30 @@ def module_key(image_key: str) -> str:
     return image_key.replace(".", "_")
 
 
+def stack_frames(images: Tensor, n_obs_steps: int, channels: int, key: str) -> Tensor:
+    """One camera's images -> (B, n * C, H, W), the frames oldest first on channels. They arrive as
+    (B, n, C, H, W) from LeRobot's `observation_delta_indices`, or already stacked with `channels` = n * C
+    (the queue of `select_action`, or any batch when n = 1)."""
+    if images.ndim == 5 and images.shape[1] == n_obs_steps:
+        return images.flatten(1, 2)  # (B, n * C, H, W)
+    if images.ndim == 4 and images.shape[1] == channels:
+        return images
+    raise ValueError(
+        f"`{key}` must be (B, {n_obs_steps}, C, H, W) or stacked (B, {channels}, H, W) with "
+        f"n_obs_steps={n_obs_steps}. Got {tuple(images.shape)}; evaluation goes through `select_action`, "
+        "which stacks the past frames itself."
+    )
+
+
 class PointBCModel(nn.Module):
-    """Images (and state) -> action logits; tensors in, tensors out."""
+    """Images, their frames stacked on channels (and state) -> action logits; tensors in, tensors out."""
 
     def __init__(self, config: PointBCConfig):
         super().__init__()
         self.image_keys = list(config.image_features)
         self.encoders = nn.ModuleDict()
-        for key, ft in config.image_features.items():
-            channels, height, width = ft.shape
+        for key in self.image_keys:
+            channels, height, width = config.encoder_input_shape(key)  # n_obs_steps * C channels
             self.encoders[module_key(key)] = ImpalaEncoder(channels, (height, width), config.feature_dim)
         state = config.robot_state_feature
         self.state_dim = state.shape[0] if state is not None else 0
@@ -123,37 +140,58 @@ class PointBCPolicy(PreTrainedPolicy):
             self.frames = hold_dataset_frames(meta, self.model.image_keys, config.frame_cache_gb)
         # Optimizer steps done; a buffer, so warm-up and target syncs survive checkpoint resume.
         self.register_buffer("n_steps", torch.zeros((), dtype=torch.long))
+        self.reset()
 
     def get_optim_params(self) -> Any:
         return self.model.parameters()  # the regularizer's own parts have their own optimiser
 
     def reset(self) -> None:
-        return None
+        """Empty the observation queues; LeRobot calls this at every episode start."""
+        # image key -> the last n_obs_steps frames (B, C, H, W) of the B envs evaluated in lockstep
+        self._queues = {key: deque(maxlen=self.config.n_obs_steps) for key in self.model.image_keys}
 
     def _images(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
-        """The batch's images, or the held frames of its `index` when LeRobot's reader left them out."""
-        keys = self.model.image_keys
+        """(B, n * C, H, W) per camera: the batch's images, or the held frames of its `index` when
+        LeRobot's reader left them out."""
+        keys, n_obs_steps = self.model.image_keys, self.config.n_obs_steps
         if all(key in batch for key in keys):
-            return {key: batch[key] for key in keys}
+            return {
+                key: stack_frames(batch[key], n_obs_steps, self.config.encoder_input_shape(key)[0], key)
+                for key in keys
+            }
         if self.frames is None or "index" not in batch:
             missing = [key for key in keys if key not in batch]
             raise KeyError(f"the batch lacks the image features {missing} (and no held frames replace them)")
         self.frames = self.frames.to(batch["index"].device)
-        return self.frames.images(batch["index"])
+        return self.frames.images(batch["index"], n_obs_steps)
+
+    def _state(self, batch: dict[str, Tensor]) -> Tensor | None:
+        """(B, S) current state: LeRobot's delta indices stack every observation key, (B, n, S) here, but
+        the policy reads the newest state only (MAGICAL's stacked variants stack images alone)."""
+        state = batch.get(OBS_STATE)
+        if state is not None and self.config.n_obs_steps > 1 and state.ndim == 3:
+            return state[:, -1]
+        return state
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs: Any) -> Tensor:
-        logits, _ = self.model(self._images(batch), batch.get(OBS_STATE))
+        logits, _ = self.model(self._images(batch), self._state(batch))
         return logits.argmax(dim=1).to(torch.float32)[:, None, None]  # (B, 1, 1)
 
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor], **kwargs: Any) -> Tensor:
-        """(B, 1) float action ids: LeRobot's vector env hands each env a (1,) float array."""
+        """(B, 1) float action ids: LeRobot's vector env hands each env a (1,) float array. With
+        `n_obs_steps` > 1 each call pushes the current frames into the queues (filled with copies of the
+        first after `reset`, as LeRobot's diffusion policy does) and acts on their stack."""
+        if self.config.n_obs_steps > 1:
+            self._queues = populate_queues(self._queues, batch)
+            stacks = {key: torch.cat(list(q), dim=1) for key, q in self._queues.items()}  # (B, n * C, H, W)
+            batch = {**batch, **stacks}
         return self.predict_action_chunk(batch)[:, 0]
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float]]:
         images = self._images(batch)
-        state = batch.get(OBS_STATE)
+        state = self._state(batch)
         batch_size = images[self.model.image_keys[0]].shape[0]
         actions = batch[ACTION].reshape(batch_size, -1)[:, 0].long()  # (B,); a (1,) feature may arrive (1, B)
         hook = None

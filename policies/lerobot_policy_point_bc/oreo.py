@@ -41,7 +41,7 @@ class OreoRegularizer(Regularizer):
         self.vqvaes = nn.ModuleDict(
             {
                 key.replace(".", "_"): VQVAE(
-                    config.image_features[key].shape[0],
+                    config.encoder_input_shape(key)[0],  # the stacked frames the encoder sees
                     config.oreo_codes,
                     config.oreo_code_dim,
                     config.oreo_commitment,
