@@ -8,7 +8,9 @@ import torch
 import torch.nn.functional as F  # noqa: N812
 from lerobot_policy_point_bc.discriminator import (
     PointDiscriminator,
+    confusion_penalty,
     discriminator_loss,
+    minimax_penalty,
     position_penalty,
     random_partners,
 )
@@ -64,7 +66,18 @@ def test_discriminator_finds_a_planted_position():
     assert abs(acc.item() - 0.5) < 0.1
 
 
-def short_training(point_lambda: float, steps: int = 250, seed: int = 0) -> float:
+PENALTIES = {
+    "positive": lambda disc, points, features: position_penalty(disc, points, features),
+    "confusion": lambda disc, points, features: confusion_penalty(
+        disc, points, features, random_partners(points.shape[0])
+    ),
+    "minimax": lambda disc, points, features: minimax_penalty(
+        disc, points, features, random_partners(points.shape[0])
+    ),
+}
+
+
+def short_training(point_lambda: float, steps: int = 250, seed: int = 0, loss: str = "positive") -> float:
     """BC of a label that ignores position, from inputs that hold it; -> D's final accuracy."""
     torch.manual_seed(seed)
     encoder = nn.Sequential(nn.Linear(4, 64), nn.ReLU(), nn.Linear(64, 32), nn.ReLU())
@@ -80,11 +93,11 @@ def short_training(point_lambda: float, steps: int = 250, seed: int = 0) -> floa
         features = encoder(inputs)
         accs.append(train_disc(disc, disc_opt, points, features))
         disc.requires_grad_(False)
-        penalty = position_penalty(disc, points, features)
-        loss = F.cross_entropy(head(features), label) + point_lambda * penalty
+        penalty = PENALTIES[loss](disc, points, features)
+        total = F.cross_entropy(head(features), label) + point_lambda * penalty
         disc.requires_grad_(True)
         bc_opt.zero_grad()
-        loss.backward()
+        total.backward()
         bc_opt.step()
     return sum(accs[-50:]) / 50
 
@@ -95,3 +108,34 @@ def test_point_penalty_lowers_the_accuracy_that_vanilla_bc_keeps_high():
     vanilla, point = short_training(0.0), short_training(1.0)
     assert vanilla > 0.85
     assert point < vanilla - 0.05
+
+
+@pytest.mark.parametrize("loss", ["confusion", "minimax"])
+def test_the_other_point_losses_also_lower_what_vanilla_keeps(loss):
+    assert short_training(1.0, loss=loss) < short_training(0.0) - 0.05
+
+
+def test_confusion_penalty_is_smallest_where_d_cannot_tell():
+    points, features = torch.rand(64, 4, 2), torch.randn(64, 8)
+    partners = random_partners(64)
+    blind = PointDiscriminator(feature_dim=8)
+    nn.init.zeros_(blind.joint_net[-1][-1].weight)
+    nn.init.zeros_(blind.joint_net[-1][-1].bias)  # logit 0 everywhere: D says 1/2 to every pair
+    assert confusion_penalty(blind, points, features, partners).item() == pytest.approx(2 * math.log(2))
+    sure = PointDiscriminator(feature_dim=8)
+    nn.init.constant_(sure.joint_net[-1][-1].bias, 3.0)
+    assert confusion_penalty(sure, points, features, partners).item() > 2 * math.log(2) + 0.5
+
+
+def test_minimax_penalty_is_d_loss_with_its_gradient_reversed():
+    torch.manual_seed(0)
+    disc = PointDiscriminator(feature_dim=8)
+    points, partners = torch.rand(16, 4, 2), random_partners(16)
+    f1 = torch.randn(16, 8, requires_grad=True)
+    f2 = f1.detach().clone().requires_grad_(True)
+    value = minimax_penalty(disc, points, f1, partners)
+    reference, _ = discriminator_loss(disc, points, f2, partners)
+    assert torch.allclose(value, reference)
+    value.backward()
+    reference.backward()
+    assert torch.allclose(f1.grad, -f2.grad)

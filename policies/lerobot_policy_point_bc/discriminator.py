@@ -57,3 +57,32 @@ def position_penalty(disc: nn.Module, points: Tensor, features: Tensor) -> Tenso
     Minimising it makes the features stop telling where the attended points are.
     """
     return F.logsigmoid(disc(points, features)).mean()
+
+
+def confusion_penalty(disc: nn.Module, points: Tensor, features: Tensor, partners: Tensor) -> Tensor:
+    """Pushes D towards 0.5 on matching and on shuffled pairs alike: BCE of both with target 1/2.
+
+    Unlike Eqn. 4 it cannot be met by features that make D say "no" to every pair: only features that
+    leave D unable to tell the pairs apart reach its minimum (ln 2 per pair kind, 2 ln 2 in all).
+    """
+    pos = disc(points, features)  # (B, n)
+    neg = disc(points[partners], features)  # (B, n)
+    half = torch.full_like(pos, 0.5)
+    return F.binary_cross_entropy_with_logits(pos, half) + F.binary_cross_entropy_with_logits(neg, half)
+
+
+class _ReverseGradient(torch.autograd.Function):
+    @staticmethod
+    def forward(ctx, x: Tensor) -> Tensor:
+        return x.view_as(x)
+
+    @staticmethod
+    def backward(ctx, grad: Tensor) -> Tensor:
+        return -grad
+
+
+def minimax_penalty(disc: nn.Module, points: Tensor, features: Tensor, partners: Tensor) -> Tensor:
+    """The encoder maximises D's own loss (Eqn. 3) through a gradient-reversal layer on the features
+    (Ganin & Lempitsky 2015): the value is D's loss, the gradient the encoder gets is its negative."""
+    loss, _ = discriminator_loss(disc, points, _ReverseGradient.apply(features), partners)
+    return loss
