@@ -36,7 +36,7 @@ training_layouts = 2
 FIELDS = {
     "grid", "cell", "task", "regularizer", "overrides", "seed", "demos", "noise", "view", "image_size",
     "setting", "n_episodes", "success", "mean_score", "mean_progress", "train_acc", "disc_acc",
-    "checkpoint_step", "train_s", "eval_s", "device", "device_name",
+    "checkpoint_step", "validation", "train_s", "eval_s", "device", "device_name",
 }  # fmt: skip
 
 
@@ -58,6 +58,7 @@ def test_a_tiny_grid_runs_names_its_failed_cell_and_never_reruns_a_finished_one(
     assert [(r["cell"], r["setting"]) for r in lines] == [(good, "test"), (good, "training")]
     assert FIELDS <= set(lines[0]) and lines[0]["n_episodes"] == 3 and lines[1]["n_episodes"] == 2
     assert lines[0]["checkpoint_step"] == 4 and lines[0]["train_acc"] is not None
+    assert lines[0]["validation"] is None  # checkpoint "last": nothing was chosen on validation layouts
     played = [e["seed"] for e in read_episode_log(out / "cells" / good / "eval" / "test" / "episodes.jsonl")]
     assert sorted(played) == list(range(seeds.TEST.start, seeds.TEST.start + 3))
     script = out / "cells" / good / "commands.sh"
@@ -88,6 +89,7 @@ def test_the_smoke_grid_end_to_end(tmp_path, backend):
     assert point["disc_acc"] is not None and point["checkpoint_step"] in (10, 20)
     chosen = json.loads((out / "cells" / point["cell"] / "checkpoint.json").read_text())
     assert set(chosen["validation"]) == {"10", "20"}
+    assert point["validation"]["10"]["n_episodes"] == 10  # every line says what chose its checkpoint
     assert "start MR-T1-v0_n4_dart0.1_allo64_point_s0" in done.stdout + done.stderr
     again = experiments("run", "smoke", "--out", out, *extra)
     assert "all 2 cells of grid 'smoke' are done" in again.stdout and again.returncode == 0

@@ -132,10 +132,12 @@ class CellRun:
         train_s = self.train(device)
         step, checkpoint = self.choose_checkpoint(device)
         accuracy, disc_accuracy = results.training_accuracies((self.dir / "train.log").read_text())
+        validation = self.validation_curve()
         written = []
         for setting in todo:
             metrics, eval_s = self.evaluate(checkpoint, device, setting)
             row = self.row(setting, metrics, step, accuracy, disc_accuracy, train_s, eval_s, *devices)
+            row["validation"] = validation  # what chose the checkpoint: the only scores a choice may read
             results.append(self.out, row)
             written.append(row)
         return written
@@ -190,6 +192,16 @@ class CellRun:
         chosen.write_text(json.dumps({"step": best, "validation": scores}, indent=1))
         self.note(f"checkpoint chosen on {n} validation layouts: step {best}")
         return best, found[best]
+
+    def validation_curve(self) -> dict[str, dict] | None:
+        """Step -> mean score and success on the validation layouts, for `best-val` cells; None for `last`.
+        Settings (view, stack, lambda, ...) are chosen on these, never on test layouts."""
+        chosen = self.dir / "checkpoint.json"
+        if not chosen.is_file():
+            return None
+        scores = json.loads(chosen.read_text())["validation"]
+        keep = ("mean_score", "success", "n_episodes")
+        return {step: {k: m[k] for k in keep} for step, m in scores.items()}
 
     def evaluate(self, checkpoint: Path, device: str, setting: EvalSetting) -> tuple[dict, float]:
         folder = self.dir / ("val" if setting.layouts == "validation" else "eval") / setting.name
