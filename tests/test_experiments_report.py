@@ -77,3 +77,18 @@ def test_report_via_the_command_line(tmp_path):
     done = experiments("report", tmp_path, timeout=120)
     assert done.returncode == 0, done.stderr
     assert f"wrote {tmp_path / 'table.md'}" in done.stdout
+
+
+def test_validation_scores_are_reported_per_step_and_views_get_their_own_rows(tmp_path):
+    curve = {"10": {"mean_score": 0.2, "success": 0.2, "n_episodes": 50}}
+    curve |= {"20": {"mean_score": 0.4, "success": 0.4, "n_episodes": 50}}
+    rows = [
+        row(cell=f"{view}_s{seed}", seed=seed, view=view, mean_score=score, checkpoint="best-val",
+            checkpoint_step=20, validation=curve)
+        for seed in (0, 1) for view, score in (("allo", 0.1), ("ego", 0.7))
+    ]  # fmt: skip
+    write(tmp_path, rows)
+    write_report(tmp_path)
+    table = (tmp_path / "table.md").read_text()
+    assert "| MR-T1-v0 (allo) | 50 | 0.10" in table and "| MR-T1-v0 (ego) | 50 | 0.70" in table
+    assert "| MR-T1-v0 | 50 | ego | none | 0,1 | 0.40 | 10: 0.20, 20: 0.40 |" in table

@@ -44,6 +44,7 @@ class Group:
 
     task: str
     demos: int
+    view: str
     label: str
     regularizer: str
     setting: str
@@ -74,7 +75,7 @@ def groups(rows: list[dict]) -> list[Group]:
         key = (r["task"], r["demos"], r["noise"], r["view"], r["image_size"], r["label"], r["setting"])
         by_key[key].append(r)
     return [
-        Group(k[0], k[1], k[5], v[0]["regularizer"], k[6], v[0]["layouts"], v[0]["n_distractors"], v)
+        Group(k[0], k[1], k[3], k[5], v[0]["regularizer"], k[6], v[0]["layouts"], v[0]["n_distractors"], v)
         for k, v in by_key.items()
     ]
 
@@ -142,17 +143,19 @@ def table_markdown(rows: list[dict], out: Path) -> str:
             "| task | demos | " + " | ".join(_column(c, regularizer_of) for c in cols) + " |",
         ]
         lines.append("|---|---|" + "---|" * len(cols))
-        for task, demos in dict.fromkeys((g.task, g.demos) for g in sub):
+        for task, demos, view in dict.fromkeys((g.task, g.demos, g.view) for g in sub):
             entries = []
             for lab in cols:
-                found = [g for g in sub if (g.task, g.demos, g.label) == (task, demos, lab)]
+                found = [g for g in sub if (g.task, g.demos, g.view, g.label) == (task, demos, view, lab)]
                 if not found:
                     entries.append("")
                     continue
                 paper = _paper(found[0], default_distractors)
                 note = f"; *paper {paper:.2f}*" if paper is not None else ""
                 entries.append(cell_text(found[0]) + note)
-            lines.append(f"| {task} | {demos} | " + " | ".join(entries) + " |")
+            shown = f"{task} ({view})" if len({g.view for g in gs}) > 1 else task
+            lines.append(f"| {shown} | {demos} | " + " | ".join(entries) + " |")
+    lines += validation_markdown(gs)
     lines += ["", "## Every group", ""]
     lines.append(
         "| task | demos | regularizer | setting | seeds | episodes | success | mean score | progress "
@@ -167,6 +170,35 @@ def table_markdown(rows: list[dict], out: Path) -> str:
         fields += [_fmt(g.mean("eval_s"), 0), g.rows[0]["device_name"]]
         lines.append("| " + " | ".join(map(str, fields)) + " |")
     return "\n".join(lines) + "\n"
+
+
+def validation_markdown(gs: list[Group]) -> list[str]:
+    """Mean validation score over seeds at each saved step, for cells whose checkpoint was chosen on
+    validation layouts: the only scores on which a setting (view, stack, lambda, loss) may be chosen."""
+    chosen = [g for g in gs if g.layouts == "test" and all(r.get("validation") for r in g.rows)]
+    chosen = list({(g.task, g.demos, g.view, g.label): g for g in chosen}.values())  # one per cell group
+    if not chosen:
+        return []
+    lines = [
+        "",
+        "## validation: what settings are chosen on",
+        "",
+        "Mean score on the validation layouts (never the test layouts), mean over seeds, at each saved "
+        "checkpoint; *chosen* is the checkpoint each seed kept.",
+        "",
+        "| task | demos | view | regularizer | seeds | chosen | by step |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for g in chosen:
+        steps = sorted({int(step) for r in g.rows for step in r["validation"]})
+        by_step = [
+            sum(r["validation"][str(step)]["mean_score"] for r in g.rows) / len(g.rows) for step in steps
+        ]
+        kept = sum(r["validation"][str(r["checkpoint_step"])]["mean_score"] for r in g.rows) / len(g.rows)
+        curve = ", ".join(f"{step}: {v:.2f}" for step, v in zip(steps, by_step, strict=True))
+        seeds = ",".join(map(str, g.seeds))
+        lines.append(f"| {g.task} | {g.demos} | {g.view} | {g.label} | {seeds} | {kept:.2f} | {curve} |")
+    return lines
 
 
 def _column(label: str, regularizer_of: dict[str, str]) -> str:
