@@ -9,17 +9,14 @@ Usage: python -m point_lerobot.analysis.heatmaps CHECKPOINT/pretrained_model --t
 import argparse
 from pathlib import Path
 
-import cv2
 import gymnasium as gym
-import matplotlib
+import numpy as np
+import torch
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-
-from point_lerobot.analysis.checkpoint import load_policy  # noqa: E402
-from point_lerobot.envs.magical.tasks import NAMESPACE  # noqa: E402
+from point_lerobot.analysis.checkpoint import load_policy
+from point_lerobot.analysis.overlays import gradcam_maps, overlay, plt, save_figure
+from point_lerobot.analysis.rollouts import encoder_inputs, observation_spec
+from point_lerobot.envs.magical.tasks import NAMESPACE
 
 EVAL_SEED = 1000
 """LeRobot's first evaluation seed: these are the layouts `lerobot-eval` scores."""
@@ -29,28 +26,24 @@ def rollout_maps(policy, preprocessor, task: str, seed: int, times: list[int]) -
     """Runs the policy on one layout; at the chosen steps keeps (render, map, action)."""
     from lerobot.envs.utils import preprocess_observation
 
-    env = gym.make(f"{NAMESPACE}/{task}")
+    env = gym.make(f"{NAMESPACE}/{task}", **observation_spec(policy.config).env_kwargs)
     obs, _ = env.reset(seed=seed)
+    policy.reset()
     key = policy.model.image_keys[0]
-    kept = []
+    kept, seen = [], []
     for t in range(max(times) + 1):
         batch = preprocessor(preprocess_observation({k: v for k, v in obs.items()}))
-        images = {k: batch[k] for k in policy.model.image_keys}
+        seen.append(batch)
         action = int(policy.select_action(batch)[0, 0])
         if t in times:
-            with torch.enable_grad():
-                maps = policy.model.gradcam_maps(images, batch.get("observation.state"), [key])
-            kept.append((env.render(), maps[key][0].detach().cpu().numpy(), action, t))
+            episode = {k: torch.cat([b[k] for b in seen]) for k in policy.model.image_keys}
+            images = {k: v[-1:] for k, v in encoder_inputs(policy, episode).items()}  # frames as it stacks
+            cam = gradcam_maps(policy, images, batch.get("observation.state"), key)[0]
+            kept.append((env.render(), cam, action, t))
         obs, _, terminated, truncated, _ = env.step(action)
         if terminated or truncated:
             break
     return kept
-
-
-def overlay(frame: np.ndarray, cam: np.ndarray) -> np.ndarray:
-    heat = cv2.resize(cam.astype(np.float32), frame.shape[:2][::-1], interpolation=cv2.INTER_LINEAR)
-    colour = (plt.get_cmap("jet")(heat)[..., :3] * 255).astype(np.uint8)
-    return (0.55 * frame + 0.45 * colour).astype(np.uint8)
 
 
 def heatmap_grid(
@@ -70,11 +63,7 @@ def heatmap_grid(
                 ax.set_title(f"seed {EVAL_SEED + row}  t={t}  a={action}", fontsize=8)
     fig.suptitle(f"GradCAM++ at the last IMPALA stage, {task} (unseen layouts)", fontsize=10)
     fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
-    return out
+    return save_figure(fig, out)
 
 
 def main() -> None:

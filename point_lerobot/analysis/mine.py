@@ -1,0 +1,200 @@
+"""MINE (Belghazi et al. 2018, https://arxiv.org/abs/1801.04062): a lower bound, in bits, on the mutual
+information between an object's true position and a checkpoint's encoder feature, the paper's measure
+of how much position POINT removes (it reports 1.1-1.3 bits with POINT against 2.8-3.2 with dropout).
+
+    python -m point_lerobot.analysis.mine CHECKPOINT --task MR-T1D-v0 --object target [--camera KEY]
+
+The Donsker-Varadhan bound I(X;Z) >= E_joint[T] - log E_marginal[e^T] is maximised over an MLP T on
+concat(x, z), the marginal pairs made by shuffling z within the batch, the gradient of the log term's
+bias corrected with a moving average of E[e^T]. Whole episodes are split three ways: T trains on one
+part, the training step is chosen on a second, and the bound is reported on the third.
+"""
+
+import argparse
+import copy
+import math
+from typing import Any
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+from tqdm import tqdm
+
+from point_lerobot.analysis.rollouts import (
+    OBJECT_KINDS,
+    add_frame_arguments,
+    emit,
+    episode_split,
+    frames_from_args,
+    run_command,
+    select_positions,
+)
+
+EVAL_SHUFFLES = 8
+"""Shuffles of z over the whole held-out set that make its marginal term (less noise than one)."""
+
+
+class StatisticsNetwork(nn.Module):
+    """T(x, z): an MLP on the concatenation."""
+
+    def __init__(self, x_dim: int, z_dim: int, hidden: int):
+        super().__init__()
+        self.net = nn.Sequential(
+            nn.Linear(x_dim + z_dim, hidden),
+            nn.ELU(),
+            nn.Linear(hidden, hidden),
+            nn.ELU(),
+            nn.Linear(hidden, 1),
+        )
+
+    def forward(self, x: Tensor, z: Tensor) -> Tensor:
+        return self.net(torch.cat([x, z], dim=1))[:, 0]  # (B,)
+
+
+@torch.no_grad()
+def dv_bound(t_net: StatisticsNetwork, x: Tensor, z: Tensor, generator: torch.Generator) -> float:
+    """E_joint[T] - log E_marginal[e^T] in nats over the given pairs, the marginal from EVAL_SHUFFLES
+    permutations of z."""
+    joint = t_net(x, z).mean()
+    marginal = torch.cat(
+        [t_net(x, z[torch.randperm(len(z), generator=generator)]) for _ in range(EVAL_SHUFFLES)]
+    )
+    return float(joint - (torch.logsumexp(marginal, 0) - math.log(len(marginal))))
+
+
+def _standardise(train: np.ndarray, *others: np.ndarray) -> list[Tensor]:
+    mean, std = train.mean(axis=0), train.std(axis=0)
+    std = np.where(std > 1e-8, std, 1.0)
+    return [torch.as_tensor((a - mean) / std, dtype=torch.float32) for a in (train, *others)]
+
+
+def estimate_mi(
+    x: np.ndarray,
+    z: np.ndarray,
+    groups: np.ndarray | None = None,
+    *,
+    steps: int = 3000,
+    batch_size: int = 256,
+    hidden: int = 128,
+    lr: float = 1e-3,
+    ema_rate: float = 0.01,
+    eval_every: int = 100,
+    patience: int = 10,
+    test_fraction: float = 0.2,
+    seed: int = 0,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """MINE estimate of I(x; z) from paired rows of x (N, dx) and z (N, dz); `groups` (N,) keeps pairs of
+    one group (episode) on one side of each split (None: every pair is its own group).
+
+    Every `eval_every` steps the bound is measured on the validation pairs; the best T is kept, and
+    training stops after `patience` measurements without a better one.
+
+    -> {"nats", "bits", "best_step", "steps_run", "validation_nats", "train_pairs", "test_pairs"}.
+    """
+    if steps < 1:
+        raise ValueError(f"`steps` must be at least 1. Got {steps}.")
+    torch.manual_seed(seed)
+    generator = torch.Generator().manual_seed(seed)
+    groups = np.arange(len(x)) if groups is None else np.asarray(groups)
+    rest, test = episode_split(groups, test_fraction, seed)
+    fit, val = episode_split(groups[rest], test_fraction, seed + 1)
+    x_fit, x_val, x_test = _standardise(x[rest][fit], x[rest][val], x[test])
+    z_fit, z_val, z_test = _standardise(z[rest][fit], z[rest][val], z[test])
+
+    t_net = StatisticsNetwork(x.shape[1], z.shape[1], hidden)
+    optimizer = torch.optim.Adam(t_net.parameters(), lr=lr)
+    ema: Tensor | None = None
+    best = (dv_bound(t_net, x_val, z_val, generator), 0, copy.deepcopy(t_net.state_dict()))
+    batch_size = min(batch_size, len(x_fit))
+    for step in tqdm(range(1, steps + 1), desc="MINE", disable=not progress):
+        idx = torch.randint(len(x_fit), (batch_size,), generator=generator)
+        x_b, z_b = x_fit[idx], z_fit[idx]
+        t_joint = t_net(x_b, z_b)
+        t_marginal = t_net(x_b, z_b[torch.randperm(batch_size, generator=generator)])
+        mean_exp = torch.exp(torch.logsumexp(t_marginal, 0) - math.log(batch_size))
+        ema = mean_exp.detach() if ema is None else (1 - ema_rate) * ema + ema_rate * mean_exp.detach()
+        # d/dθ log E[e^T] = E[d e^T] / E[e^T]: dividing by the moving average removes the minibatch bias.
+        loss = -(t_joint.mean() - mean_exp / ema)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        if step % eval_every == 0 or step == steps:
+            t_net.eval()
+            score = dv_bound(t_net, x_val, z_val, generator)
+            t_net.train()
+            if score > best[0]:
+                best = (score, step, copy.deepcopy(t_net.state_dict()))
+            elif step - best[1] >= patience * eval_every:
+                break  # T has started to fit the training pairs' noise
+    t_net.load_state_dict(best[2])
+    t_net.eval()
+    nats = dv_bound(t_net, x_test, z_test, generator)
+    return {
+        "nats": nats,
+        "bits": nats / math.log(2),
+        "best_step": best[1],
+        "steps_run": step,
+        "validation_nats": best[0],
+        "train_pairs": len(x_fit),
+        "test_pairs": len(x_test),
+    }
+
+
+def gaussian_mi_nats(rho: float, dims: int) -> float:
+    """I(X; Z) of `dims` independent coordinate pairs, each jointly Gaussian with correlation rho."""
+    return -dims / 2 * math.log(1 - rho**2)
+
+
+def correlated_gaussians(n: int, rho: float, dims: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """(x, z), each (n, dims): z_i = rho x_i + sqrt(1 - rho^2) noise, so corr(x_i, z_i) = rho."""
+    rng = np.random.default_rng(seed)
+    x = rng.standard_normal((n, dims))
+    z = rho * x + math.sqrt(1 - rho**2) * rng.standard_normal((n, dims))
+    return x, z
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        prog="python -m point_lerobot.analysis.mine",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    add_frame_arguments(parser, episodes=100)
+    parser.add_argument(
+        "--object",
+        default="target",
+        help=f"whose (x, y) is X: {', '.join(OBJECT_KINDS)} (every one of that kind) or e.g. target_1",
+    )
+    parser.add_argument("--camera", default=None, help="image key whose feature is Z (default: the first)")
+    parser.add_argument("--steps", type=int, default=3000)
+    parser.add_argument("--batch-size", type=int, default=256)
+    parser.add_argument("--hidden", type=int, default=128)
+    parser.add_argument("--lr", type=float, default=1e-3)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    for name in ("steps", "batch_size", "hidden"):
+        if getattr(args, name) < 1:
+            raise ValueError(f"`{name.replace('_', '-')}` must be at least 1. Got {getattr(args, name)}.")
+    frames = frames_from_args(args)
+    camera = args.camera or next(iter(frames.features))
+    if camera not in frames.features:
+        raise ValueError(f"`camera` must be one of {list(frames.features)}. Got {camera!r}.")
+    positions = select_positions(frames.positions, args.object)
+    estimate = estimate_mi(
+        positions,
+        frames.features[camera],
+        frames.episodes,
+        steps=args.steps,
+        batch_size=args.batch_size,
+        hidden=args.hidden,
+        lr=args.lr,
+        seed=args.seed,
+        progress=True,
+    )
+    result = {"checkpoint": str(args.checkpoint), "task": args.task, "object": args.object, "camera": camera}
+    emit({**result, **frames.summary(), **estimate}, args.out)
+
+
+if __name__ == "__main__":
+    raise SystemExit(run_command(main))
