@@ -26,7 +26,7 @@ FINGER_MOTOR_FORCE, FINGER_MOTOR_GAIN, FINGER_MOTOR_MAX_RATE = 4.0, 10.0, 1.0
 BLOCK_MASS, BLOCK_FRICTION = 0.5, 0.5
 FLOOR_PIVOT_FORCE, FLOOR_GEAR_FORCE = 1.5, 0.1
 ARENA_HALF = 1.0
-WALL_RADIUS = 1.0
+WALL_RADIUS, WALL_FRICTION = 1.0, 0.8
 
 N_ACTIONS = 18
 MOVES = (0.0, SPEED_FORWARD, SPEED_BACKWARD)
@@ -73,10 +73,10 @@ class Robot:
     """The round robot with two fingers, driven like pymunk's tank demo."""
 
     def __init__(self, space: pymunk.Space, x: float, y: float, angle: float):
-        self.body = pymunk.Body()
+        self.body = pymunk.Body(ROBOT_MASS, pymunk.moment_for_circle(ROBOT_MASS, 0, ROBOT_RADIUS))
         self.body.position, self.body.angle = (x, y), angle
         shape = pymunk.Circle(self.body, ROBOT_RADIUS)
-        shape.mass, shape.friction = ROBOT_MASS, ROBOT_FRICTION
+        shape.friction = ROBOT_FRICTION
         shape.filter = pymunk.ShapeFilter(group=1)
         self.control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
         self.control.position, self.control.angle = (x, y), angle
@@ -87,28 +87,33 @@ class Robot:
         space.add(self.body, shape, self.control, pivot, gear)
         self.fingers: list[pymunk.Body] = []
         self.motors: list[pymunk.SimpleMotor] = []
-        self.close = False
+        self.speed, self.turn, self.close = 0.0, 0.0, False
         for side in (-1, 1):
             self._add_finger(space, side)
 
     def _add_finger(self, space: pymunk.Space, side: int) -> None:
-        body = pymunk.Body()
+        # As in MAGICAL, the body carries the mass and the shapes none, so the finger's centre of mass is
+        # its pivot; mass on the shapes would move it 0.2 forward and slow the robot's spin-up.
+        parts = finger_parts(side)
+        moment = pymunk.moment_for_poly(FINGER_MASS, [tuple(v) for part in parts for v in part])
+        body = pymunk.Body(FINGER_MASS, moment)
         anchor = Vec2d(side * FINGER_PIVOT[0], FINGER_PIVOT[1])
         open_angle = -side * FINGER_OPEN
         body.position = self.body.local_to_world(anchor)
         body.angle = self.body.angle + open_angle
-        parts = finger_parts(side)
         shapes = []
         for verts in parts:
             s = pymunk.Poly(body, [tuple(v) for v in verts])
-            s.mass, s.friction = FINGER_MASS / len(parts), FINGER_FRICTION
+            s.friction = FINGER_FRICTION
             s.filter = pymunk.ShapeFilter(group=1)
             shapes.append(s)
         pivot = pymunk.PivotJoint(self.body, body, tuple(anchor), (0, 0))
+        pivot.error_bias = 0.0
         lo, hi = sorted((0.0, open_angle))
         limit = pymunk.RotaryLimitJoint(self.body, body, lo, hi)
+        limit.error_bias = 0.0
         motor = pymunk.SimpleMotor(self.body, body, 0.0)
-        motor.max_force = FINGER_MOTOR_FORCE
+        motor.max_bias, motor.max_force = 0.0, FINGER_MOTOR_FORCE
         space.add(body, *shapes, pivot, limit, motor)
         self.fingers.append(body)
         self.motors.append(motor)
@@ -116,19 +121,21 @@ class Robot:
     def finger_angles(self) -> list[float]:
         return [f.angle - self.body.angle for f in self.fingers]
 
-    def apply(self, speed: float, turn: float, close: bool) -> None:
-        """Set the control body for one frame."""
+    def command(self, speed: float, turn: float, close: bool) -> None:
+        """Hold a target speed, turn offset and grip until the next command; `update` applies them."""
+        self.speed, self.turn, self.close = speed, turn, close
+
+    def update(self) -> None:
+        """Aim the control body along the current heading and drive the fingers; MAGICAL does this before
+        every physics substep, so a turning robot's velocity follows its heading within the frame."""
         heading = self.body.angle
         self.control.position = self.body.position
-        self.control.velocity = Vec2d(-math.sin(heading), math.cos(heading)) * speed
-        self.control.angle = heading + turn
-        self.close = close
-
-    def drive_fingers(self) -> None:
-        """Motor rate toward open or closed, proportional to the error (MAGICAL's clip(10 * err, +-1))."""
+        self.control.velocity = Vec2d(-math.sin(heading), math.cos(heading)) * self.speed
+        self.control.angle = heading + self.turn
         for side, finger, motor in zip((-1, 1), self.fingers, self.motors, strict=True):
             target = 0.0 if self.close else -side * FINGER_OPEN
-            err = target - (finger.angle - self.body.angle)
+            err = target - (finger.angle - heading)
+            # Motor rate toward open or closed, proportional to the error (MAGICAL's clip(10 * err, +-1));
             # SimpleMotor holds b.w - a.w = -rate.
             motor.rate = -max(-FINGER_MOTOR_MAX_RATE, min(FINGER_MOTOR_MAX_RATE, FINGER_MOTOR_GAIN * err))
 
@@ -167,7 +174,9 @@ def make_space() -> pymunk.Space:
     far = ARENA_HALF + WALL_RADIUS
     corners = [(-far, -far), (far, -far), (far, far), (-far, far)]
     for a, b in zip(corners, corners[1:] + corners[:1], strict=True):
-        space.add(pymunk.Segment(space.static_body, a, b, WALL_RADIUS))
+        wall = pymunk.Segment(space.static_body, a, b, WALL_RADIUS)
+        wall.friction = WALL_FRICTION
+        space.add(wall)
     return space
 
 
@@ -180,7 +189,7 @@ class World:
         self.blocks = [Block(self.space, *spec) for spec in blocks]
 
     def step(self, action: int) -> None:
-        self.robot.apply(*decode_action(action))
-        self.robot.drive_fingers()  # once per frame, as MAGICAL updates its entities
+        self.robot.command(*decode_action(action))
         for _ in range(SUBSTEPS):
+            self.robot.update()  # before every substep, as MAGICAL's frame loop updates its entities
             self.space.step(DT)
