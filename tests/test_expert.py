@@ -10,8 +10,8 @@ from point_lerobot.envs.magical.physics import N_ACTIONS
 
 SEEDS = range(500, 520)
 MIN_RATES = {"MR-T1-v0": 0.9, "MR-T2D-v0": 0.6}
-"""Set below the rates measured on these seeds (1.0 and 0.85; 1.0 and 0.92 over seeds 0..199), so only a
-broken expert fails."""
+"""Set below the rates measured on these seeds (1.0 and 0.90; 1.0 and 0.885 over seeds 0..199, with the
+physics matched to the original's), so only a broken expert fails."""
 
 
 @pytest.mark.parametrize("task", list(MIN_RATES))

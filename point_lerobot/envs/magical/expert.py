@@ -39,6 +39,10 @@ MOVE_CONE = 0.6
 NEAR_MOVE_CONE = 0.3
 """Heading error under which the robot drives forward while it turns; above it, it turns in place.
 Within TURNING_RADIUS of the target the cone narrows, or the robot would circle the target for ever."""
+TURN_STEP = 0.31
+"""Heading change of one turning frame (the gear's max_bias, 2.5 rad/s, over 1/8 s)."""
+WALL_GAP = 0.01
+"""Margin between the open fingers and a wall below which turning in place backs up."""
 TURNING_RADIUS = 0.35
 """Driving forward and turning at once traces a circle this big (0.1 u and 0.3 rad per frame)."""
 GRASP_AHEAD = 0.36
@@ -58,6 +62,9 @@ SWING_LIMIT = 0.72
 STUCK_FRAMES = 4
 STUCK_MOTION = 0.015
 """Frames without moving or turning more than this, in radians or units, before the expert gives up."""
+UNJAM_FRAMES = 2
+"""Frames a turn in place may stall (fingers or a held block caught on a wall or a block) before the robot
+backs up while it turns."""
 REPLAN_SHIFT = 0.05
 """A block pushed this far since the plan was made (by the robot's leading fingers, say) invalidates the
 grasp direction: its pre-grasp pose may now lie in a wall or another block, so the approach re-plans."""
@@ -164,13 +171,19 @@ class MatchRegionExpert:
         err = wrap(heading_to(pos, target) - heading)
         turn = LEFT if err > TURN_DEADBAND else RIGHT if err < -TURN_DEADBAND else NONE
         cone = MOVE_CONE if np.linalg.norm(target - pos) > TURNING_RADIUS else NEAR_MOVE_CONE
-        if abs(err) < cone:
-            move = FORWARD
-        elif close and not inside_arena(pos + forward(heading) * HOLD, SWING_LIMIT):
-            move = BACKWARD
-        else:
-            move = NONE
+        move = FORWARD if abs(err) < cone else self._turn_move(turn, close)
         return encode_action(move, turn, close)
+
+    def _turn_move(self, turn: int, close: bool) -> int:
+        """Turning in place, back up where a held block or the open fingers would swing into a wall (the
+        wall's friction stops the turn), or once a turn has stalled against anything."""
+        pos, heading = self._robot()
+        if self._still >= UNJAM_FRAMES:
+            return BACKWARD
+        if close:
+            return BACKWARD if not inside_arena(pos + forward(heading) * HOLD, SWING_LIMIT) else NONE
+        step = {LEFT: TURN_STEP, RIGHT: -TURN_STEP}.get(turn, 0.0)
+        return BACKWARD if not fingers_clear_walls(pos, heading + step, WALL_GAP) else NONE
 
     # Phases: each returns an action, or None after switching phase.
 
@@ -209,7 +222,8 @@ class MatchRegionExpert:
         if abs(err) < TURN_DEADBAND:
             self._go("creep")
             return None
-        return encode_action(NONE, LEFT if err > 0 else RIGHT, False)
+        turn = LEFT if err > 0 else RIGHT
+        return encode_action(self._turn_move(turn, False), turn, False)
 
     def _creep(self) -> int | None:
         pos, heading = self._robot()
