@@ -141,7 +141,9 @@ def test_held_stacks_equal_the_stacks_lerobot_decodes(scripted_run):
 
     decoded, held = batch_of(decoded_ds), batch_of(held_ds)
     assert decoded[OBS_IMAGE].shape == (len(rows), 4, 3, 64, 64) and OBS_IMAGE not in held
-    assert held[OBS_STATE].shape == (len(rows), 4, 4)
+    # The reader skips the past states the policy never reads: the item keeps its current row.
+    assert held[OBS_STATE].shape == (len(rows), 4) and decoded[OBS_STATE].shape == (len(rows), 4, 4)
+    assert torch.equal(policy._state(held), policy._state(decoded))
     held_images, decoded_images = policy._images(held)[OBS_IMAGE], policy._images(decoded)[OBS_IMAGE]
     assert held_images.shape == (len(rows), 12, 64, 64)
     assert torch.equal(held_images, decoded_images)

@@ -7,7 +7,9 @@ dataset's metadata so that LeRobot's reader leaves those columns out of every it
 each batch's frames from the store by the dataset `index`. Items keep every other column, and a batch
 that does carry images (evaluation, or a dataset with random image transforms) is used as it is.
 With `n_obs_steps` > 1 the store stacks each sample's past frames itself, clamped to the episode's first
-frame exactly as LeRobot's reader clamps its delta indices, so both paths give the same stacks.
+frame exactly as LeRobot's reader clamps its delta indices, so both paths give the same stacks; the
+reader also skips the past rows of the keys the policy reads at the current frame only (the state),
+which cost it 1.6 ms an item here.
 """
 
 import logging
@@ -32,6 +34,8 @@ class HeldFrames:
     imports this module, which patches the worker's reader too."""
 
     keys: tuple[str, ...]
+    current_only: tuple[str, ...] = ()
+    """Keys the policy reads at the current frame only: the reader skips their delta-index queries."""
 
 
 class FrameStore:
@@ -122,9 +126,12 @@ def decode_png(blob: bytes, shape: tuple[int, ...], path: Path, key: str) -> np.
     return image
 
 
-def hold_dataset_frames(meta, keys: list[str], limit_gb: float) -> FrameStore | None:
+def hold_dataset_frames(
+    meta, keys: list[str], limit_gb: float, current_only: tuple[str, ...] = ()
+) -> FrameStore | None:
     """Build the store for the image `keys` of the dataset `meta` describes and tell LeRobot's reader to
-    stop decoding them; None (and a log line saying why) when they cannot be held."""
+    stop decoding them (and to serve `current_only` keys at the current frame alone); None (and a log
+    line saying why) when they cannot be held."""
     image_keys = [key for key in keys if meta.features.get(key, {}).get("dtype") == "image"]
     if len(image_keys) < len(keys):
         logging.info("point_bc frame cache: off (video features are decoded by LeRobot as usual)")
@@ -139,16 +146,21 @@ def hold_dataset_frames(meta, keys: list[str], limit_gb: float) -> FrameStore | 
         return None
     shapes = {key: tuple(meta.features[key]["shape"]) for key in keys}
     store = load_frames(meta.root, keys, shapes)
-    setattr(meta, HELD_ATTR, HeldFrames(tuple(keys)))
+    setattr(meta, HELD_ATTR, HeldFrames(tuple(keys), tuple(current_only)))
     logging.info(f"point_bc frame cache: {meta.total_frames} frames held, {store.nbytes / 2**20:.0f} MiB")
     return store
 
 
-def _held_keys(reader: DatasetReader) -> tuple[str, ...]:
+def _held(reader: DatasetReader) -> HeldFrames | None:
     held = getattr(reader._meta, HELD_ATTR, None)
     if held is None or reader._image_transforms is not None:  # random transforms need every decoded image
-        return ()
-    return held.keys
+        return None
+    return held
+
+
+def _held_keys(reader: DatasetReader) -> tuple[str, ...]:
+    held = _held(reader)
+    return () if held is None else held.keys
 
 
 def _get_item(self: DatasetReader, idx: int) -> dict:
@@ -161,8 +173,9 @@ def _get_item(self: DatasetReader, idx: int) -> dict:
 
 
 def _query_hf_dataset(self: DatasetReader, query_indices: dict[str, list[int]]) -> dict:
-    held = _held_keys(self)
-    query_indices = {key: q for key, q in query_indices.items() if key not in held}
+    held = _held(self)
+    skipped = () if held is None else (*held.keys, *held.current_only)  # the item keeps its current row
+    query_indices = {key: q for key, q in query_indices.items() if key not in skipped}
     return _query_hf_dataset.original(self, query_indices)
 
 

@@ -137,7 +137,11 @@ class PointBCPolicy(PreTrainedPolicy):
         # Not a buffer: the frames stay out of checkpoints; moved to the batch's device on first use.
         self.frames: FrameStore | None = None
         if config.frame_cache and meta is not None:
-            self.frames = hold_dataset_frames(meta, self.model.image_keys, config.frame_cache_gb)
+            # Only the current state is read (`_state`): its past rows need not be read either.
+            current_only = (OBS_STATE,) if config.robot_state_feature is not None else ()
+            self.frames = hold_dataset_frames(
+                meta, self.model.image_keys, config.frame_cache_gb, current_only
+            )
         # Optimizer steps done; a buffer, so warm-up and target syncs survive checkpoint resume.
         self.register_buffer("n_steps", torch.zeros((), dtype=torch.long))
         self.reset()
