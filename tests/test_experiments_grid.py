@@ -69,9 +69,13 @@ def test_a_missing_grid_names_the_shipped_ones(tmp_path):
 
 
 def test_shipped_grids_expand_into_the_cells_of_the_issue():
-    assert shipped_grids() == ["cpu-small", "data-size", "distractors", "smoke", "table1"]
+    shipped = ["cpu-small", "data-size", "distractors", "fidelity", "levers", "smoke", "table1"]
+    assert shipped_grids() == shipped
     counts = {name: len(load(name).cells) for name in shipped_grids()}
-    assert counts == {"smoke": 2, "cpu-small": 24, "table1": 120, "distractors": 9, "data-size": 36}
+    assert counts == {
+        "smoke": 2, "cpu-small": 24, "table1": 120, "distractors": 9, "data-size": 36, "fidelity": 8,
+        "levers": 33,
+    }  # fmt: skip
     table1 = load("table1")
     demos = {d.task: d.demos for d in table1.datasets}
     assert demos == {"MR-T1-v0": 50, "MR-T1D-v0": 100, "MR-T2-v0": 100, "MR-T2D-v0": 100, "MR-T3-v0": 100}

@@ -274,3 +274,25 @@ def test_every_config_field_is_documented():
     own = [f.name for f in dataclasses.fields(PointBCConfig) if f.name not in base]
     missing = [name for name in own if f"        {name}: " not in PointBCConfig.__doc__]
     assert not missing, f"fields without an Args: entry: {missing}"
+
+
+@pytest.mark.parametrize("point_loss", ["positive", "confusion", "minimax"])
+def test_every_point_loss_trains_the_encoder_against_a_frozen_discriminator(point_loss):
+    config = make_config(point_loss=point_loss)
+    policy = PointBCPolicy(config)
+    optimizer = config.get_optimizer_preset().build(policy.get_optim_params())
+    train_step(policy, make_batch(config, batch_size=8, seed=0), optimizer)
+    disc = [p.detach().clone() for p in policy.regularizer.discs.parameters()]
+    policy.train()
+    loss, logs = policy.forward(make_batch(config, batch_size=8, seed=1))
+    torch.autograd.backward(loss)
+    assert all(p.grad is None for p in policy.regularizer.discs.parameters())  # only D's own Adam moves D
+    assert policy.model.encoder(OBS_IMAGE).fc.weight.grad.abs().sum() > 0
+    assert "disc_acc" in logs and torch.isfinite(loss)
+    after = policy.regularizer.discs.parameters()
+    assert not all(torch.equal(a, b) for a, b in zip(disc, after, strict=True))
+
+
+def test_unknown_point_loss_is_refused():
+    with pytest.raises(ValueError, match=r"`point_loss` must be one of \['positive', 'confusion', 'min"):
+        make_config(point_loss="negative")

@@ -9,6 +9,7 @@ from lerobot.optim import AdamConfig
 from .regularizers import REGULARIZERS
 
 GRADCAM_CLASSES = ("predicted", "expert")
+POINT_LOSSES = ("positive", "confusion", "minimax")
 AT_LEAST_ONE = ("n_actions", "feature_dim", "point_sample_n", "point_embed_dim", "target_update_period")
 
 
@@ -38,6 +39,10 @@ class PointBCConfig(PreTrainedConfig):
             training only; evaluation runs the plain model.
         point_lambda: Weight of the position penalty mean(log D(p_i, f_i)) (paper: 1.0 on MAGICAL, 0.1
             elsewhere).
+        point_loss: The encoder's side of the game with D: "positive" (the paper's Eqn. 4, mean log D on
+            matching pairs only), "confusion" (BCE of matching and shuffled pairs towards 1/2: only
+            features D cannot tell apart reach its minimum) or "minimax" (the encoder maximises D's own
+            loss through gradient reversal; the paper found -L_D unstable) (*open*).
         point_sample_n: Points drawn from each image's GradCAM++ map per step.
         point_disc_repeat: Discriminator optimiser steps per batch.
         point_embed_dim: Discriminator embedding size e.
@@ -95,6 +100,7 @@ class PointBCConfig(PreTrainedConfig):
     # Regularizer.
     regularizer: str = "point"
     point_lambda: float = 1.0
+    point_loss: str = "positive"
     point_sample_n: int = 4
     point_disc_repeat: int = 4
     point_embed_dim: int = 64
@@ -149,6 +155,8 @@ class PointBCConfig(PreTrainedConfig):
             raise ValueError(
                 f"`regularizer` must be one of {sorted(REGULARIZERS)}. Got '{self.regularizer}'."
             )
+        if self.point_loss not in POINT_LOSSES:
+            raise ValueError(f"`point_loss` must be one of {list(POINT_LOSSES)}. Got '{self.point_loss}'.")
         if self.gradcam_class not in GRADCAM_CLASSES:
             raise ValueError(
                 f"`gradcam_class` must be one of {list(GRADCAM_CLASSES)}. Got '{self.gradcam_class}'."

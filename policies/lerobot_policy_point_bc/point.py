@@ -7,7 +7,14 @@ from typing import TYPE_CHECKING
 import torch
 from torch import Tensor, nn
 
-from .discriminator import PointDiscriminator, discriminator_loss, position_penalty, random_partners
+from .discriminator import (
+    PointDiscriminator,
+    confusion_penalty,
+    discriminator_loss,
+    minimax_penalty,
+    position_penalty,
+    random_partners,
+)
 from .regularizers import Regularizer, StepContext
 
 if TYPE_CHECKING:
@@ -154,10 +161,19 @@ class PointRegularizer(Regularizer):
                 disc_acc += acc / len(self.keys)
                 # D is frozen here: the penalty's gradient reaches the encoder only, never D's weights.
                 disc.requires_grad_(False)
-                penalty = penalty + position_penalty(disc, points, features) / len(self.keys)
+                penalty = penalty + self.penalty(disc, points, features) / len(self.keys)
                 disc.requires_grad_(True)
         logs = {"reg_loss": penalty.item(), "disc_loss": disc_loss, "disc_acc": disc_acc}
         return self.config.point_lambda * penalty, logs
+
+    def penalty(self, disc: PointDiscriminator, points: Tensor, features: Tensor) -> Tensor:
+        """The encoder's loss against a frozen D (`point_loss`)."""
+        if self.config.point_loss == "positive":
+            return position_penalty(disc, points, features)
+        partners = random_partners(len(points), points.device)
+        if self.config.point_loss == "confusion":
+            return confusion_penalty(disc, points, features, partners)
+        return minimax_penalty(disc, points, features, partners)
 
     def on_step(self, model: nn.Module, step: int) -> None:
         warmup = self.config.point_warmup_steps
