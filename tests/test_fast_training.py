@@ -11,21 +11,9 @@ from lerobot.utils.constants import ACTION, OBS_IMAGE
 from lerobot_policy_point_bc import PointBCPolicy
 from lerobot_policy_point_bc.frame_cache import HELD_ATTR, load_frames
 from lerobot_policy_point_bc.regularizers import REGULARIZERS
-from test_policy import engaged_config, make_batch
+from test_policy import engaged_config, make_batch, train_step
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
-
-
-def bf16_train_step(policy: PointBCPolicy, batch: dict, optimizer: torch.optim.Optimizer) -> dict:
-    """One step as LeRobot's `update_policy` runs it under accelerate's CPU autocast."""
-    policy.train()
-    with torch.autocast("cpu", dtype=torch.bfloat16):
-        loss, logs = policy.forward(batch)
-    loss.backward()
-    optimizer.step()
-    optimizer.zero_grad()
-    policy.update()
-    return logs
 
 
 @pytest.mark.parametrize("regularizer", sorted(REGULARIZERS))
@@ -34,7 +22,7 @@ def test_every_registered_regularizer_trains_under_bf16_autocast(regularizer):
     policy = PointBCPolicy(config)
     optimizer = config.get_optimizer_preset().build(policy.get_optim_params())
     for seed in range(3):  # POINT's third step reads its map cache, filled in bf16 steps
-        logs = bf16_train_step(policy, make_batch(config, batch_size=6, seed=seed), optimizer)
+        logs = train_step(policy, make_batch(config, batch_size=6, seed=seed), optimizer, bf16=True)
         assert all(torch.isfinite(torch.tensor(v)) for v in logs.values()), logs
     assert all(p.dtype == torch.float32 for p in policy.parameters())
 

@@ -39,9 +39,13 @@ def make_batch(config: PointBCConfig, batch_size: int = 4, seed: int = 0) -> dic
     return batch
 
 
-def train_step(policy: PointBCPolicy, batch: dict, optimizer: torch.optim.Optimizer) -> dict:
+def train_step(
+    policy: PointBCPolicy, batch: dict, optimizer: torch.optim.Optimizer, bf16: bool = False
+) -> dict:
+    """One step as LeRobot's `update_policy` runs it (`bf16`: under accelerate's CPU autocast)."""
     policy.train()
-    loss, logs = policy.forward(batch)
+    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+        loss, logs = policy.forward(batch)
     loss.backward()
     optimizer.step()
     optimizer.zero_grad()

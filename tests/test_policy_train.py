@@ -100,6 +100,24 @@ def run_cli(name: str, args: list[str]) -> subprocess.CompletedProcess:
     return subprocess.run([str(exe), *args], capture_output=True, text=True, env=env, timeout=600)
 
 
+def eval_one_episode(model: Path, out: Path) -> dict:
+    """`lerobot-eval` of one MR-T1D episode; -> its eval_info.json."""
+    evaluation = run_cli(
+        "lerobot-eval",
+        [
+            f"--policy.path={model}",
+            "--env.type=magical",
+            "--env.task=MR-T1D-v0",
+            "--eval.n_episodes=1",
+            "--eval.batch_size=1",
+            "--policy.device=cpu",
+            f"--output_dir={out}",
+        ],
+    )
+    assert evaluation.returncode == 0, evaluation.stderr[-3000:]
+    return json.loads((out / "eval_info.json").read_text())
+
+
 @pytest.mark.slow
 def test_lerobot_train_then_lerobot_eval(dataset_root, tmp_path):
     out = tmp_path / "train"
@@ -126,20 +144,7 @@ def test_lerobot_train_then_lerobot_eval(dataset_root, tmp_path):
     assert (model / "model.safetensors").exists()
     assert (out / "checkpoints" / "last" / "training_state" / "optimizer_state.safetensors").exists()
 
-    evaluation = run_cli(
-        "lerobot-eval",
-        [
-            f"--policy.path={model}",
-            "--env.type=magical",
-            "--env.task=MR-T1D-v0",
-            "--eval.n_episodes=1",
-            "--eval.batch_size=1",
-            "--policy.device=cpu",
-            f"--output_dir={tmp_path / 'eval'}",
-        ],
-    )
-    assert evaluation.returncode == 0, evaluation.stderr[-3000:]
-    info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
+    info = eval_one_episode(model, tmp_path / "eval")
     assert info["overall"]["n_episodes"] == 1 and 0.0 <= info["overall"]["pc_success"] <= 100.0
 
 
@@ -170,20 +175,7 @@ def test_lerobot_train_then_lerobot_eval_with_stacked_frames(dataset_root, tmp_p
     model = out / "checkpoints" / "last" / "pretrained_model"
     assert json.loads((model / "config.json").read_text())["n_obs_steps"] == 4
 
-    evaluation = run_cli(
-        "lerobot-eval",
-        [
-            f"--policy.path={model}",
-            "--env.type=magical",
-            "--env.task=MR-T1D-v0",
-            "--eval.n_episodes=1",
-            "--eval.batch_size=1",
-            "--policy.device=cpu",
-            f"--output_dir={tmp_path / 'eval'}",
-        ],
-    )
-    assert evaluation.returncode == 0, evaluation.stderr[-3000:]
-    info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
+    info = eval_one_episode(model, tmp_path / "eval")
     assert info["overall"]["n_episodes"] == 1
 
 
