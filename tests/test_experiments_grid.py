@@ -69,12 +69,13 @@ def test_a_missing_grid_names_the_shipped_ones(tmp_path):
 
 
 def test_shipped_grids_expand_into_the_cells_of_the_issue():
-    shipped = ["cpu-small", "data-size", "distractors", "fidelity", "levers", "smoke", "table1"]
+    shipped = ["cpu-small", "cpu-small-allo", "data-size", "distractors", "fidelity", "levers", "smoke"]
+    shipped.append("table1")
     assert shipped_grids() == shipped
     counts = {name: len(load(name).cells) for name in shipped_grids()}
     assert counts == {
-        "smoke": 2, "cpu-small": 24, "table1": 120, "distractors": 9, "data-size": 36, "fidelity": 8,
-        "levers": 33,
+        "smoke": 2, "cpu-small": 24, "cpu-small-allo": 12, "table1": 120, "distractors": 9,
+        "data-size": 36, "fidelity": 8, "levers": 33,
     }  # fmt: skip
     table1 = load("table1")
     demos = {d.task: d.demos for d in table1.datasets}

@@ -158,12 +158,12 @@ def table_markdown(rows: list[dict], out: Path) -> str:
     lines += validation_markdown(gs)
     lines += ["", "## Every group", ""]
     lines.append(
-        "| task | demos | regularizer | setting | seeds | episodes | success | mean score | progress "
+        "| task | demos | view | regularizer | setting | seeds | episodes | success | mean score | progress "
         "| train acc. | D acc. | checkpoint steps | train s | eval s | device |"
     )
-    lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for g in gs:
-        fields = [g.task, g.demos, g.label, g.setting, ",".join(map(str, g.seeds))]
+        fields = [g.task, g.demos, g.view, g.label, g.setting, ",".join(map(str, g.seeds))]
         fields += [sum(r["n_episodes"] for r in g.rows), _fmt(g.mean("success")), _fmt(g.mean(METRIC))]
         fields += [_fmt(g.mean("mean_progress")), _fmt(g.mean("train_acc"), 3), _fmt(g.mean("disc_acc"), 3)]
         fields += [",".join(str(r["checkpoint_step"]) for r in g.rows), _fmt(g.mean("train_s"), 0)]
