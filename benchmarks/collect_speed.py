@@ -10,7 +10,7 @@ from pathlib import Path
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
-from point_lerobot.data.scripted import ScriptedJob, collect_scripted  # noqa: E402
+from point_lerobot.collectors.scripted import ScriptedJob, collect_scripted  # noqa: E402
 
 
 def main() -> None:

@@ -14,8 +14,8 @@ os.environ.setdefault("HF_HUB_OFFLINE", "1")
 import torch  # noqa: E402
 from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
 
+from point_lerobot.collectors.scripted import ScriptedJob, collect_scripted  # noqa: E402
 from point_lerobot.data.quiet import video_backend  # noqa: E402
-from point_lerobot.data.scripted import ScriptedJob, collect_scripted  # noqa: E402
 
 
 def read_speed(ds: LeRobotDataset, num_workers: int, batch_size: int = 64) -> float:

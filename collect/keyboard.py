@@ -9,10 +9,10 @@ from collect._cli import quiet_environment, run
 
 
 def parser() -> argparse.ArgumentParser:
-    from point_lerobot.data.env_table import ENVS
-    from point_lerobot.data.teleop import DEFAULT_SEED, keys_help
+    from point_lerobot.collectors.teleop import DEFAULT_SEED, keys_help
+    from point_lerobot.envs.worlds import WORLDS
 
-    keys = "\n".join(f"  {name}: {keys_help(entry)}" for name, entry in ENVS.items())
+    keys = "\n".join(f"  {name}: {keys_help(world)}" for name, world in WORLDS.items())
     p = argparse.ArgumentParser(
         prog="python -m collect.keyboard",
         description=__doc__,
@@ -49,16 +49,19 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     import time
 
-    from point_lerobot.data.env_table import get_env
+    from point_lerobot.collectors.teleop import Teleop, TeleopConfig
+    from point_lerobot.collectors.world import open_world
     from point_lerobot.data.errors import DataError
-    from point_lerobot.data.teleop import Teleop, TeleopConfig
+    from point_lerobot.seeds import check_demo_seeds
 
-    if args.seed < 100_000:
-        raise DataError(f"--seed must be >= 100000 (lerobot-eval uses 1000, 1001, ...). Got {args.seed}.")
+    try:
+        check_demo_seeds(args.seed, args.seed + 1)
+    except ValueError as e:
+        raise DataError(str(e)) from None
     folder = args.mcap or args.root.parent / f"{args.root.name}_mcap"
     mcap = None if args.no_mcap else folder / f"{args.task}-{time.strftime('%Y%m%d-%H%M%S')}.mcap"
     cfg = TeleopConfig(
-        get_env(args.env),
+        open_world(args.env),
         args.task,
         args.root,
         args.repo_id or f"local/{args.root.name}",

@@ -6,18 +6,29 @@ from pathlib import Path
 
 from collect._cli import quiet_environment, run
 
-EPILOG = """Seeds: episode i tries seed + 1000*i, +1, ... until the expert succeeds, so the same --seed and
---episodes give the same dataset whatever --workers; each episode's seed is stored (feature
-`episode_seed`). Seeds below 100000 are refused: lerobot-eval draws its layouts from 1000, 1001, ..."""
+
+def epilog() -> str:
+    from point_lerobot.seeds import LEROBOT_EVAL_SEED, SCRIPTED_START, SEED_STRIDE
+
+    return f"""Seeds: episode i tries seed + {SEED_STRIDE}*i, +1, ... until the expert succeeds, so the same
+--seed and --episodes give the same dataset whatever --workers; each episode's seed is stored (feature
+`episode_seed`). Seeds below {SCRIPTED_START} are refused: lerobot-eval draws its layouts from
+{LEROBOT_EVAL_SEED}, {LEROBOT_EVAL_SEED + 1}, ...
+
+Faults: Ctrl-C or SIGTERM stops the workers and keeps every finished episode. If a worker dies (kill -9, the
+out-of-memory killer) the others stop, every finished shard is merged, and the run exits non-zero naming
+the worker; if the collector itself is killed, its workers stop too and --resume merges what they
+finished before continuing."""
 
 
 def parser() -> argparse.ArgumentParser:
-    from point_lerobot.data.scripted import DEFAULT_SEED
+    from point_lerobot.collectors.scripted import max_workers
+    from point_lerobot.seeds import SCRIPTED_START
 
     p = argparse.ArgumentParser(
         prog="python -m collect.scripted",
         description=__doc__,
-        epilog=EPILOG,
+        epilog=epilog(),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--env", default="magical", help="env family (default: magical)")
@@ -26,9 +37,11 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--root", type=Path, required=True, help="dataset folder (must not exist unless --resume)")
     p.add_argument("--repo-id", default=None, help="dataset repo id (default: local/<root name>)")
     p.add_argument(
-        "--seed", type=int, default=DEFAULT_SEED, help=f"first layout seed (default: {DEFAULT_SEED})"
+        "--seed", type=int, default=SCRIPTED_START, help=f"first layout seed (default: {SCRIPTED_START})"
     )
-    p.add_argument("--workers", type=int, default=2, help="parallel worker processes (default: 2)")
+    p.add_argument(
+        "--workers", type=int, default=2, help=f"worker processes, at most {max_workers()} (default: 2)"
+    )
     p.add_argument("--image-size", type=int, default=64, help="camera image side in pixels (default: 64)")
     p.add_argument(
         "--view", default="allo", choices=["allo", "ego", "both"], help="camera(s) (default: allo)"
@@ -54,8 +67,8 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     quiet_environment()
     args = parser().parse_args(argv)
-    from point_lerobot.data.hub import push_dataset
-    from point_lerobot.data.scripted import ScriptedJob, collect_scripted
+    from point_lerobot.collectors.scripted import ScriptedJob, collect_scripted
+    from point_lerobot.data.hub import check_hub, push_dataset
 
     repo_id = args.repo_id or f"local/{args.root.name}"
     job = ScriptedJob(
@@ -73,8 +86,18 @@ def main(argv: list[str] | None = None) -> int:
         resume=args.resume,
         noise=args.noise,
     )
+    if args.push_to_hub:
+        check_hub()  # a missing token or an unreachable Hub says so before an hour of collecting
     s = collect_scripted(job, progress=True)
     rate = s.frames / s.seconds if s.seconds else 0.0
+    if s.recovered:
+        print(f"merged {s.recovered} episodes an interrupted run had finished into {args.root}")
+    if s.unfinished:
+        print(
+            f"warning: {len(s.unfinished)} shard(s) in {s.unfinished[0].parent} were never finalized (a "
+            "worker was killed); their episodes are in that run's MCAP logs if it had --mcap",
+            file=sys.stderr,
+        )
     print(
         f"kept {s.kept} episodes ({s.frames} frames) from {s.attempts} attempts "
         f"({s.success_rate:.1%} success) in {s.seconds:.1f} s, {rate:.0f} frames/s -> {args.root}"

@@ -78,3 +78,21 @@ def check_collection_span(first_seed: int, episodes: int, what: str) -> None:
             f"{what}: {episodes} episodes from seed {first_seed} span up to {last}, outside the collection "
             f"range {COLLECTION.start}-{COLLECTION.stop - 1}"
         )
+
+
+EVALUATION = {"LeRobot's default evaluation": LEROBOT_EVAL, "validation": VALIDATION, "test": TEST}
+
+
+def check_demo_seeds(first: int, stop: int, flag: str = "--seed") -> None:
+    """Demonstration layouts [first, stop) never meet a range kept for evaluation; raises ValueError."""
+    if first < SCRIPTED_START:
+        raise ValueError(
+            f"{flag} must be >= {SCRIPTED_START}: seeds {LEROBOT_EVAL.start}-{LEROBOT_EVAL.stop - 1} are "
+            f"kept for evaluation (lerobot-eval seeds episode i with {LEROBOT_EVAL_SEED} + i). Got {first}."
+        )
+    for name, kept in EVALUATION.items():
+        if _overlap(range(first, stop), kept):
+            raise ValueError(
+                f"{flag} {first}: demonstration layouts up to {stop - 1} would reach the {name} layouts "
+                f"({kept.start}-{kept.stop - 1}); pick a --seed outside them"
+            )

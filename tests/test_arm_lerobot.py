@@ -17,13 +17,14 @@ from lerobot.envs.utils import env_to_policy_features, preprocess_observation
 
 from collect._cli import run
 from collect.scripted import main as scripted_main
+from point_lerobot.collectors import world as collector_world
+from point_lerobot.collectors.teleop import Teleop, TeleopConfig
 from point_lerobot.data.convert import convert_logs
-from point_lerobot.data.env_table import get_env
 from point_lerobot.data.errors import DataError
 from point_lerobot.data.schema import EXECUTED_ACTION
-from point_lerobot.data.teleop import Teleop, TeleopConfig
 from point_lerobot.envs.arm.physics import CLOSE, OPEN, X_PLUS, Y_MINUS, Z_MINUS
 from point_lerobot.envs.lerobot import PointArmEnv
+from point_lerobot.envs.worlds import get_world
 
 TASK = "PickPlace-v0"
 IMAGE_KEYS = {"observation.images.workspace", "observation.images.gripper"}
@@ -95,8 +96,8 @@ def test_scripted_collector_writes_both_cameras_and_the_gripper_state(arm_run, t
 
 
 def test_the_collectors_refuse_a_view_for_the_arm():
-    with pytest.raises(DataError, match="--view does not apply to --env point_arm"):
-        get_env("point_arm").make_env(TASK, 64, "ego")
+    with pytest.raises(DataError, match="--env point_arm: `view` does not apply"):
+        collector_world.make_env(get_world("point_arm"), TASK, 64, "ego")
 
 
 def post(kind: int, key: int) -> None:
@@ -114,7 +115,7 @@ def test_keyboard_moves_while_held_and_space_toggles_the_gripper(tmp_path):
         8: [(pygame.KEYDOWN, pygame.K_ESCAPE)],
     }
     root = tmp_path / "ds"
-    teleop = Teleop(TeleopConfig(get_env("point_arm"), TASK, root, "local/k", mcap=None))
+    teleop = Teleop(TeleopConfig(get_world("point_arm"), TASK, root, "local/k", mcap=None))
     assert teleop.run(lambda tick: [post(kind, key) for kind, key in script.get(tick, [])]) == 1
     ds = LeRobotDataset("local/k", root=root, video_backend="pyav")
     actions = np.asarray(ds.hf_dataset.with_format("numpy")[EXECUTED_ACTION]).reshape(-1).tolist()

@@ -10,7 +10,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from collect._cli import run
 from collect.scripted import main as scripted_main
 from point_lerobot.data.schema import ACTION, EPISODE_SEED, EXECUTED_ACTION, SCORE
-from point_lerobot.data.scripted import EVAL_SEEDS
+from point_lerobot.seeds import LEROBOT_EVAL as EVAL_SEEDS
 
 
 def main(argv: list[str]) -> int:
@@ -98,7 +98,7 @@ def test_existing_root_without_resume_is_refused_and_untouched(scripted_run, cap
 @pytest.mark.parametrize(
     "args, words",
     [
-        (["--task", "MR-T9-v0"], "unknown task"),
+        (["--task", "MR-T9-v0"], "unknown MatchRegion task"),
         (["--task", "MR-T1-v0", "--image-size", "8"], "image_size"),
         (["--task", "MR-T1-v0", "--seed", "1000"], "evaluation"),
         (["--task", "MR-T1-v0", "--noise", "nan"], "--noise"),

@@ -21,15 +21,6 @@ def test_the_ranges_are_disjoint():
     assert seeds.LEROBOT_EVAL_SEED in seeds.LEROBOT_EVAL and seeds.SCRIPTED_START == seeds.COLLECTION.start
 
 
-def test_the_constants_match_the_collectors():
-    """seeds.py holds the collectors' literals; they must agree until those files use it."""
-    from point_lerobot.data import scripted
-    from point_lerobot.envs import layout_seeds
-
-    assert scripted.DEFAULT_SEED == seeds.SCRIPTED_START and scripted.SEED_STRIDE == seeds.SEED_STRIDE
-    assert layout_seeds.EVAL_SEED == seeds.LEROBOT_EVAL_SEED
-
-
 @pytest.mark.parametrize("name", shipped_grids())
 def test_every_shipped_dataset_draws_its_layouts_from_the_collection_range(name):
     for d in load(name).datasets:

@@ -24,7 +24,7 @@ from point_lerobot.analysis.rollouts import (
     observation_spec,
     run_command,
 )
-from point_lerobot.envs.magical.tasks import check_task
+from point_lerobot.envs.worlds import MAGICAL
 from point_lerobot.seeds import VALIDATION
 
 LABELS = ("dropout", "POINT")
@@ -45,7 +45,7 @@ def figure4(
     device: str | None = None,
 ) -> Path:
     """A PNG: the frames on top, then one row of overlaid maps per checkpoint (dropout, then POINT)."""
-    check_task(task)
+    MAGICAL.check_task(task)
     check_diagnostic_seeds(seeds)
     models = []
     for path in checkpoints:

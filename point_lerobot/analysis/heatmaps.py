@@ -17,9 +17,7 @@ from point_lerobot.analysis.checkpoint import load_policy
 from point_lerobot.analysis.overlays import gradcam_maps, overlay, plt, save_figure
 from point_lerobot.analysis.rollouts import encoder_inputs, observation_spec
 from point_lerobot.envs.magical.tasks import NAMESPACE
-
-EVAL_SEED = 1000
-"""LeRobot's first evaluation seed: these are the layouts `lerobot-eval` scores."""
+from point_lerobot.seeds import LEROBOT_EVAL_SEED
 
 
 def rollout_maps(policy, preprocessor, task: str, seed: int, times: list[int]) -> list[tuple]:
@@ -54,13 +52,13 @@ def heatmap_grid(
     times = [int(t) for t in np.linspace(0, 24, frames)]
     fig, axes = plt.subplots(episodes, frames, figsize=(2.6 * frames, 2.8 * episodes), squeeze=False)
     for row in range(episodes):
-        cells = rollout_maps(policy, preprocessor, task, EVAL_SEED + row, times)
+        cells = rollout_maps(policy, preprocessor, task, LEROBOT_EVAL_SEED + row, times)
         for col, ax in enumerate(axes[row]):
             ax.axis("off")
             if col < len(cells):
                 frame, cam, action, t = cells[col]
                 ax.imshow(overlay(frame, cam))
-                ax.set_title(f"seed {EVAL_SEED + row}  t={t}  a={action}", fontsize=8)
+                ax.set_title(f"seed {LEROBOT_EVAL_SEED + row}  t={t}  a={action}", fontsize=8)
     fig.suptitle(f"GradCAM++ at the last IMPALA stage, {task} (unseen layouts)", fontsize=10)
     fig.tight_layout()
     return save_figure(fig, out)

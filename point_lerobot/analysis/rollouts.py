@@ -19,7 +19,8 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from point_lerobot.envs.magical.tasks import NAMESPACE, check_task
+from point_lerobot.envs.magical.tasks import NAMESPACE
+from point_lerobot.envs.worlds import MAGICAL
 from point_lerobot.seeds import LEROBOT_EVAL, TEST, VALIDATION
 
 OBJECT_KINDS = ("robot", "goal", "target", "distractor")
@@ -117,7 +118,7 @@ def expert_episodes(
     """The scripted expert's episode on each seed's layout (deterministic per layout)."""
     from point_lerobot.envs.magical.expert import MatchRegionExpert
 
-    check_task(task)
+    MAGICAL.check_task(task)
     env = gym.make(f"{NAMESPACE}/{task}", disable_env_checker=True, **spec.env_kwargs)
     expert = MatchRegionExpert(env)
     try:
@@ -326,7 +327,7 @@ def frames_from_args(args: argparse.Namespace) -> Frames:
     from point_lerobot.analysis.checkpoint import load_policy
 
     seeds = seeds_from_args(args)
-    check_task(args.task)
+    MAGICAL.check_task(args.task)
     if not (args.checkpoint / "config.json").is_file():
         raise FileNotFoundError(f"{args.checkpoint} is not a pretrained_model folder (it has no config.json)")
     policy, preprocessor = load_policy(args.checkpoint, default_device(args.device))

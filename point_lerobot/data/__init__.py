@@ -1,1 +1,2 @@
-"""Datasets: LeRobot feature schemas, the episode recorder, MCAP logs, collectors, validation and Hub push."""
+"""Storage: LeRobot feature schemas, the episode recorder, MCAP logs, conversion, validation and Hub push.
+It imports no world: the collectors (point_lerobot.collectors) bring one."""

@@ -6,8 +6,7 @@ from pathlib import Path
 
 import gymnasium as gym
 
-EVAL_SEED = 1000
-"""lerobot-eval's default `--seed`: episode i is reset with EVAL_SEED + i."""
+from point_lerobot.seeds import LEROBOT_EVAL_SEED as EVAL_SEED
 
 
 def read_seeds(path: str | Path) -> list[int]:

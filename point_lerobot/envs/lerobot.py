@@ -6,22 +6,21 @@ registry. A comma-separated `--env.task` builds one vector env per task, so the 
 """
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import gymnasium as gym
 from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_IMAGE, OBS_IMAGES, OBS_STATE
 
-from point_lerobot.envs.arm.env import CAMERAS as ARM_CAMERAS
 from point_lerobot.envs.arm.physics import FPS as ARM_FPS
 from point_lerobot.envs.arm.tasks import MAX_DISTRACTORS as ARM_MAX_DISTRACTORS
-from point_lerobot.envs.arm.tasks import NAMESPACE as ARM_NAMESPACE
-from point_lerobot.envs.arm.tasks import check_task as check_arm_task
 from point_lerobot.envs.episode_log import EpisodeLog
 from point_lerobot.envs.layout_seeds import LayoutSeeds, read_seeds
-from point_lerobot.envs.magical.env import VIEWS
 from point_lerobot.envs.magical.physics import FPS
-from point_lerobot.envs.magical.tasks import MAX_DISTRACTORS, NAMESPACE, check_task
+from point_lerobot.envs.magical.tasks import MAX_DISTRACTORS
+from point_lerobot.envs.world import WorldSpec
+from point_lerobot.envs.worlds import ARM, MAGICAL
 
 
 def _vector_env(
@@ -49,19 +48,29 @@ class SimulatedEnvConfig(EnvConfig):
     Args:
         episode_log: a JSON-lines file that gets each finished episode's task, seed, steps, final score
             and `progress` (LeRobot's eval loop keeps only rewards and success).
-        layout_seeds: a JSON file with a list of layout seeds; evaluation episode i (seed 1000 + i) then
-            plays the layout of the i-th seed, e.g. a dataset's training layouts.
+        layout_seeds: a JSON file with a list of layout seeds; evaluation episode i (seed
+            `point_lerobot.seeds.LEROBOT_EVAL_SEED` + i) then plays the layout of the i-th seed, e.g. a
+            dataset's training layouts.
     """
 
     episode_log: str | None = None
     layout_seeds: str | None = None
+    world: ClassVar[WorldSpec]
 
     @property
     def tasks(self) -> list[str]:
         return [t.strip() for t in (self.task or "").split(",") if t.strip()]
 
-    def _set_features(self, state_dim: int, cameras: tuple[str, ...] | None) -> None:
-        """LeRobot's features for a (1,) discrete action, the state and one image or named cameras."""
+    @property
+    def package_name(self) -> str:
+        return self.world.namespace
+
+    def _check_and_set_features(self, view: str) -> None:
+        """Checks the tasks, then sets LeRobot's features: a (1,) discrete action, the world's state and one
+        image or its named cameras."""
+        for task in self.tasks:
+            self.world.check_task(task)
+        cameras, state_dim = self.world.cameras(view), self.world.state_dim
         image = PolicyFeature(type=FeatureType.VISUAL, shape=(self.image_size, self.image_size, 3))
         self.features = {
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(1,)),
@@ -119,18 +128,13 @@ class MagicalEnv(SimulatedEnvConfig):
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
+    world: ClassVar[WorldSpec] = MAGICAL
+
     def __post_init__(self):
-        for task in self.tasks:
-            check_task(task)
-        if self.view not in VIEWS:
-            raise ValueError(f"`view` must be one of {list(VIEWS)}. Got {self.view!r}.")
+        self.world.check_view(self.view)
         if self.n_distractors is not None and not 0 <= self.n_distractors <= MAX_DISTRACTORS:
             raise ValueError(f"`n_distractors` must be in [0, {MAX_DISTRACTORS}]. Got {self.n_distractors}.")
-        self._set_features(4, ("allo", "ego") if self.view == "both" else None)
-
-    @property
-    def package_name(self) -> str:
-        return NAMESPACE
+        self._check_and_set_features(self.view)
 
     @property
     def gym_kwargs(self) -> dict:
@@ -162,18 +166,14 @@ class PointArmEnv(SimulatedEnvConfig):
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
+    world: ClassVar[WorldSpec] = ARM
+
     def __post_init__(self):
-        for task in self.tasks:
-            check_arm_task(task)
         if self.n_distractors is not None and not 0 <= self.n_distractors <= ARM_MAX_DISTRACTORS:
             raise ValueError(
                 f"`n_distractors` must be in [0, {ARM_MAX_DISTRACTORS}]. Got {self.n_distractors}."
             )
-        self._set_features(2, ARM_CAMERAS)
-
-    @property
-    def package_name(self) -> str:
-        return ARM_NAMESPACE
+        self._check_and_set_features("allo")
 
     @property
     def gym_kwargs(self) -> dict:

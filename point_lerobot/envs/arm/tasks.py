@@ -20,11 +20,5 @@ The scripted expert needs 49 steps on average and at most 78 on seeds 0-199 with
 (benchmarks/arm_expert_rates.py): the limit leaves a policy about three times the expert's average."""
 
 
-def check_task(task: str) -> TaskSpec:
-    if task not in TASKS:
-        raise ValueError(f"unknown arm task {task!r}; known tasks: {', '.join(TASKS)}")
-    return TASKS[task]
-
-
 def register_tasks() -> None:
     register(NAMESPACE, "point_lerobot.envs.arm.env:PickPlaceEnv", TASKS)

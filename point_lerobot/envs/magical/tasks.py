@@ -29,11 +29,5 @@ def task_description(n_targets: int, n_distractors: int) -> str:
     )
 
 
-def check_task(task: str) -> TaskSpec:
-    if task not in TASKS:
-        raise ValueError(f"unknown MatchRegion task {task!r}; known tasks: {', '.join(TASKS)}")
-    return TASKS[task]
-
-
 def register_tasks() -> None:
     register(NAMESPACE, "point_lerobot.envs.magical.env:MatchRegionEnv", TASKS)

@@ -12,13 +12,12 @@ from pathlib import Path
 
 import numpy as np
 
-from point_lerobot.data.env_table import EnvEntry
+from point_lerobot.collectors.world import make_env, schema_of
 from point_lerobot.data.recorder import EpisodeRecorder, recorded_seeds
 from point_lerobot.data.schema import Frame
+from point_lerobot.envs.world import WorldSpec
+from point_lerobot.seeds import KEYBOARD_START as DEFAULT_SEED
 
-DEFAULT_SEED = 10_000_000
-"""Keyboard layouts start far from the scripted collector's (100000 + 1000 * episode) and from the
-evaluation seeds (1000 + i)."""
 CONTROL_KEYS = {
     "return": "keep the episode",
     "backspace": "discard the episode",
@@ -26,18 +25,20 @@ CONTROL_KEYS = {
     "escape": "quit (kept episodes stay)",
 }
 WINDOW = 512
-STATUS_HEIGHT = 44
+LINE_HEIGHT = 20
+TEXT_COLOURS = ((200, 220, 160), (230, 230, 230), (160, 160, 160))
+STATUS_HEIGHT = 4 + LINE_HEIGHT * len(TEXT_COLOURS)
 
 
-def keys_help(entry: EnvEntry) -> str:
-    held = ", ".join(f"{k}: {v}" for k, v in entry.drive_keys.items())
+def keys_help(world: WorldSpec) -> str:
+    held = ", ".join(f"{k}: {v}" for k, v in world.keyboard.drive_keys.items())
     control = ", ".join(f"{'enter' if k == 'return' else k}: {v}" for k, v in CONTROL_KEYS.items())
     return f"{held}; {control}"
 
 
 @dataclass(frozen=True)
 class TeleopConfig:
-    entry: EnvEntry
+    world: WorldSpec
     task: str
     root: Path
     repo_id: str
@@ -56,11 +57,12 @@ class Teleop:
         import pygame
 
         self.cfg, self.pg = cfg, pygame
-        self.env = cfg.entry.make_env(cfg.task, cfg.image_size, cfg.view)
-        self.schema = cfg.entry.schema(self.env, cfg.view)
+        self.env = make_env(cfg.world, cfg.task, cfg.image_size, cfg.view)
+        self.schema = schema_of(cfg.world, self.env, cfg.view)
+        self.keyboard = cfg.world.keyboard
         self.fps = int(self.env.metadata["render_fps"])
         header = {
-            "env": cfg.entry.name,
+            "env": cfg.world.name,
             "task_id": cfg.task,
             "image_size": cfg.image_size,
             "view": cfg.view,
@@ -72,7 +74,7 @@ class Teleop:
             self.schema,
             self.fps,
             self.env.unwrapped.task_description,
-            cfg.entry.robot_type,
+            cfg.world.robot_type,
             video=cfg.video,
             resume=cfg.resume,
             mcap_path=cfg.mcap,
@@ -88,7 +90,7 @@ class Teleop:
             seed, self.next_seed = self.next_seed, self.next_seed + 1
         self.seed = seed
         self.obs, self.info = self.env.reset(seed=seed)
-        self.held -= self.cfg.entry.toggle_keys  # a toggled gripper starts each episode open
+        self.held -= self.keyboard.toggle_keys  # a toggled gripper starts each episode open
         self.recorder.start(seed)
         self.started = self.done = False
         self.step_count = 0
@@ -96,10 +98,10 @@ class Teleop:
     def _key(self, event) -> bool:
         """Handles one KEYDOWN; returns False to quit."""
         name = self.pg.key.name(event.key)
-        if name in self.cfg.entry.toggle_keys:
+        if name in self.keyboard.toggle_keys:
             self.held ^= {name}
             self.started = True
-        elif name in self.cfg.entry.drive_keys:
+        elif name in self.keyboard.drive_keys:
             self.held.add(name)
             self.started = True
         elif name in ("return", "enter") and self.recorder.frames:
@@ -118,7 +120,7 @@ class Teleop:
         return True
 
     def _step(self) -> None:
-        action = self.cfg.entry.action_from_keys(frozenset(self.held))
+        action = self.keyboard.action(frozenset(self.held))
         obs, _, terminated, truncated, info = self.env.step(action)
         self.recorder.add(
             Frame(
@@ -133,23 +135,30 @@ class Teleop:
         self.obs, self.info, self.done = obs, info, terminated or truncated
         self.step_count += 1
 
-    def _draw(self, screen, font) -> None:
-        pg = self.pg
-        image = np.ascontiguousarray(self.env.render().swapaxes(0, 1))
-        screen.blit(pg.transform.scale(pg.surfarray.make_surface(image), (WINDOW, WINDOW)), (0, 0))
-        screen.fill((20, 20, 20), (0, WINDOW, WINDOW, STATUS_HEIGHT))
+    def status_lines(self) -> list[str]:
+        """The window's text under the scene: the task, where the episode stands, the keys."""
         state = (
             "over: enter keeps, backspace discards"
             if self.done
             else ("driving" if self.started else "press a drive key to start")
         )
-        line = (
-            f"episode {self.episode}  step {self.step_count}  score {self.info['score']:.2f}  "
-            f"kept {self.recorder.kept}  {state}"
-        )
-        keys = f"{self.cfg.entry.keys_line}  enter keep  backspace discard  r restart  esc quit"
-        screen.blit(font.render(line, True, (230, 230, 230)), (6, WINDOW + 4))
-        screen.blit(font.render(keys, True, (160, 160, 160)), (6, WINDOW + 24))
+        limit = self.env.spec.max_episode_steps if self.env.spec else None
+        steps = f"step {self.step_count}" + (f"/{limit} ({limit - self.step_count} left)" if limit else "")
+        grip = "closed" if self.keyboard.grip_key in self.held else "open"
+        return [
+            self.env.unwrapped.task_description,
+            f"episode {self.episode}  {steps}  score {self.info['score']:.2f}  gripper {grip}  "
+            f"kept {self.recorder.kept}  {state}",
+            f"{self.keyboard.line}  enter keep  backspace discard  r restart  esc quit",
+        ]
+
+    def _draw(self, screen, font) -> None:
+        pg = self.pg
+        image = np.ascontiguousarray(self.env.render().swapaxes(0, 1))
+        screen.blit(pg.transform.scale(pg.surfarray.make_surface(image), (WINDOW, WINDOW)), (0, 0))
+        screen.fill((20, 20, 20), (0, WINDOW, WINDOW, STATUS_HEIGHT))
+        for i, (text, colour) in enumerate(zip(self.status_lines(), TEXT_COLOURS, strict=True)):
+            screen.blit(font.render(text, True, colour), (6, WINDOW + 4 + LINE_HEIGHT * i))
 
     def run(self, before_frame: Callable[[int], None] | None = None) -> int:
         """Returns the number of episodes kept; `before_frame(tick)` lets a test post key events."""
@@ -159,7 +168,7 @@ class Teleop:
         pg.font.init()
         try:
             screen = pg.display.set_mode((WINDOW, WINDOW + STATUS_HEIGHT))
-            pg.display.set_caption(f"{self.cfg.task} -> {self.cfg.root}   " + keys_help(self.cfg.entry))
+            pg.display.set_caption(f"{self.cfg.task} -> {self.cfg.root}   " + keys_help(self.cfg.world))
             font, clock = pg.font.Font(None, 20), pg.time.Clock()
             with self.recorder:
                 self._new_episode()
@@ -173,8 +182,7 @@ class Teleop:
                         elif event.type == pg.KEYDOWN:
                             running = running and self._key(event)
                         elif (
-                            event.type == pg.KEYUP
-                            and pg.key.name(event.key) not in self.cfg.entry.toggle_keys
+                            event.type == pg.KEYUP and pg.key.name(event.key) not in self.keyboard.toggle_keys
                         ):
                             self.held.discard(pg.key.name(event.key))
                     if running and self.started and not self.done:
