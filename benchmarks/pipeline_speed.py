@@ -16,7 +16,6 @@ warm-up.
 import argparse
 import json
 import os
-import platform
 import re
 import statistics
 import subprocess
@@ -26,6 +25,8 @@ from pathlib import Path
 
 import torch
 
+from point_lerobot.experiments.cell import cpu_name
+
 BIN = Path(sys.executable).parent
 VARIANTS = {
     "fp32_png": ["--policy.use_amp=false", "--policy.frame_cache=false"],
@@ -34,13 +35,6 @@ VARIANTS = {
     "fast": ["--policy.use_amp=true", "--policy.frame_cache=true"],
 }
 STEP_TIMES = re.compile(r"step:(\S+) .*?updt_s:([0-9.]+) data_s:([0-9.]+)")
-
-
-def cpu_name() -> str:
-    for line in Path("/proc/cpuinfo").read_text().splitlines():
-        if line.startswith("model name"):
-            return line.split(":", 1)[1].strip()
-    return platform.machine()
 
 
 def collect(root: Path, task: str, episodes: int) -> None:

@@ -84,10 +84,11 @@ def resolve_device(device: str) -> tuple[str, str]:
         device = "cuda" if torch.cuda.is_available() else "cpu"
     if device == "cuda":
         return device, torch.cuda.get_device_name(0)
-    return device, _cpu_name()
+    return device, cpu_name()
 
 
-def _cpu_name() -> str:
+def cpu_name() -> str:
+    """The CPU model and core count, for result lines and benchmark figures."""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("model name"):
