@@ -10,9 +10,11 @@ import torch
 
 
 def native_cpu_bf16() -> bool:
-    """True where oneDNN has native bf16 kernels on this CPU."""
+    """True where this CPU has bf16 instructions (AMX tiles or AVX512-BF16). oneDNN's own
+    `_is_mkldnn_bf16_supported` also says yes on plain AVX512, where bf16 is emulated: measured on a
+    2-core AVX512 Xeon without either, a bf16 conv step took 1.7x the fp32 one."""
     try:
-        return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+        return bool(torch.cpu._is_amx_tile_supported() or torch.cpu._is_avx512_bf16_supported())
     except (AttributeError, RuntimeError):
         return False
 

@@ -133,3 +133,15 @@ def test_a_batch_without_images_or_held_frames_names_the_missing_feature():
     del batch[OBS_IMAGE]
     with pytest.raises(KeyError, match=r"observation\.image"):
         policy.forward(batch)
+
+
+def test_bf16_autocast_is_chosen_only_where_the_cpu_has_bf16_instructions():
+    """On plain AVX512 oneDNN emulates bf16 and autocast is slower than fp32: the fast flags leave it off."""
+    from pathlib import Path
+
+    from point_lerobot.train_flags import fast_train_flags
+
+    flags = set(Path("/proc/cpuinfo").read_text().split())
+    native = bool(flags & {"amx_bf16", "avx512_bf16"})
+    assert ("--policy.use_amp=true" in fast_train_flags("cpu")) == native
+    assert "--policy.use_amp=true" in fast_train_flags("cuda")
