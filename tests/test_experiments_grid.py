@@ -161,3 +161,15 @@ def test_tasks_are_the_registered_gym_ids():
 def test_grid_files_ship_as_package_data():
     pyproject = (Path(__file__).parents[1] / "pyproject.toml").read_text()
     assert '"point_lerobot.experiments" = ["grids/*.toml"]' in pyproject
+
+
+def test_first_puts_the_chosen_cells_ahead_and_keeps_every_cell():
+    from point_lerobot.experiments.runner import first_cells
+
+    cells = load("cpu-small").cells
+    ordered = first_cells(cells, ["MR-T1D-v0*_point_*", "MR-T1D-v0*_none_*"])
+    assert [c.id for c in ordered[:6]] == [
+        *(f"MR-T1D-v0_n200_dart0.1_ego64_point_s{s}" for s in range(3)),
+        *(f"MR-T1D-v0_n200_dart0.1_ego64_none_s{s}" for s in range(3)),
+    ]
+    assert sorted(c.id for c in ordered) == sorted(c.id for c in cells)

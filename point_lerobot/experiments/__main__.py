@@ -5,6 +5,7 @@ or a path to a TOML file. Exit codes: 0 done, 1 a cell failed, 2 a bad grid or a
 
 import argparse
 import sys
+from fnmatch import fnmatchcase as fnmatch
 from pathlib import Path
 
 from point_lerobot.experiments.grid import GridError, shipped_grids
@@ -31,6 +32,13 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--cpus-per-cell", type=int, default=None, help="default: the CPUs / --parallel")
     r.add_argument(
         "--gpus-per-cell", type=float, default=None, help="Ray num_gpus per cell (default: 1 when cuda)"
+    )
+    r.add_argument(
+        "--first",
+        action="append",
+        default=[],
+        metavar="GLOB",
+        help="run the cells whose id matches first (repeatable, in order), e.g. '*_point_*'",
     )
     c = sub.add_parser("check", help="check a grid file and list its cells; runs nothing")
     c.add_argument("grid")
@@ -64,6 +72,13 @@ def main(argv: list[str] | None = None) -> int:
         for cell in grid.cells:
             print(f"  {cell.id}: " + ", ".join(s.name for s in cell.evals))
         return 0
+    unmatched = [g for g in getattr(args, "first", []) if not any(fnmatch(c.id, g) for c in grid.cells)]
+    if unmatched:
+        print(
+            f"error: --first {unmatched[0]!r} matches no cell of grid '{grid.name}' (see `check`)",
+            file=sys.stderr,
+        )
+        return EXIT_USAGE
     if args.parallel < 1:
         print(f"error: --parallel must be >= 1; got {args.parallel}", file=sys.stderr)
         return EXIT_USAGE
@@ -80,6 +95,7 @@ def main(argv: list[str] | None = None) -> int:
             ray_num_cpus=args.ray_num_cpus,
             cpus_per_cell=args.cpus_per_cell,
             gpus_per_cell=args.gpus_per_cell,
+            first=args.first,
         )
     except DirectoryBusy as e:
         print(f"error: {e}", file=sys.stderr)

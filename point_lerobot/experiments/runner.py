@@ -6,6 +6,7 @@ and its log. A cell is done when all its results lines exist, so rerunning the s
 """
 
 import fcntl
+import fnmatch
 import os
 import shutil
 import sys
@@ -44,6 +45,14 @@ def pending_cells(grid: Grid, out: Path) -> list:
     return [c for c in grid.cells if not {s.name for s in c.evals} <= done.get(c.id, set())]
 
 
+def first_cells(cells: list, patterns: list[str]) -> list:
+    """The cells matching the glob patterns first (in pattern order), then the rest in grid order."""
+    chosen = []
+    for pattern in patterns:
+        chosen += [c for c in cells if fnmatch.fnmatchcase(c.id, pattern) and c not in chosen]
+    return chosen + [c for c in cells if c not in chosen]
+
+
 def run(
     grid: Grid,
     out: Path,
@@ -53,12 +62,13 @@ def run(
     ray_num_cpus: int | None = None,
     cpus_per_cell: int | None = None,
     gpus_per_cell: float | None = None,
+    first: list[str] | None = None,
 ) -> int:
     out = out.resolve()
     out.mkdir(parents=True, exist_ok=True)
     fd = lock(out)
     try:
-        pending = pending_cells(grid, out)
+        pending = first_cells(pending_cells(grid, out), first or [])
         if not pending:
             print(f"all {len(grid.cells)} cells of grid '{grid.name}' are done in {out}; nothing to run")
             return 0
