@@ -254,7 +254,7 @@ def test_action_forms_are_equivalent(action):
         (-1, "got -1"),
         (float("nan"), "action must be finite, got nan"),
         (np.array([2.5]), "got 2.5"),
-        (np.array([1, 2]), "single integer id"),
+        (np.array([1, 2]), "single integer id or a vector of"),
     ],
 )
 def test_bad_actions_raise_one_clear_error(action, message):

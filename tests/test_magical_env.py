@@ -212,6 +212,19 @@ def test_unknown_task_raises_a_clear_error():
         gym.make("gym_magical/MR-T9-v0")
 
 
+def test_a_vector_of_action_scores_plays_its_argmax():
+    """How LeRobot's continuous-action policies (ACT, diffusion) drive the env: one score per action."""
+    played, ids = MatchRegionEnv(), MatchRegionEnv()
+    played.reset(seed=3), ids.reset(seed=3)
+    for action in (12, 4, 4, 9):
+        scores = np.full(18, -0.3, dtype=np.float32)
+        scores[action] = 0.8
+        a, b = played.step(scores), ids.step(action)
+        np.testing.assert_array_equal(a[0]["pixels"], b[0]["pixels"])
+    with pytest.raises(ValueError, match="action scores must be finite"):
+        played.step(np.full(18, np.nan))
+
+
 @pytest.mark.parametrize(
     ("action", "message"),
     [
@@ -219,7 +232,7 @@ def test_unknown_task_raises_a_clear_error():
         (-1, "got -1"),
         (float("nan"), "action must be finite, got nan"),
         (np.array([2.5]), "got 2.5"),
-        (np.array([1, 2]), "single integer id"),
+        (np.array([1, 2]), "single integer id or a vector of"),
     ],
 )
 def test_bad_actions_raise_one_clear_error(action, message):

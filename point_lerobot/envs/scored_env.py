@@ -9,10 +9,20 @@ import numpy as np
 
 
 def parse_action(action: Any, n_actions: int) -> int:
-    """Accepts an int, a 0-d array or a (1,) float array (LeRobot's vector env hands floats)."""
+    """Accepts an int, a 0-d array or a (1,) float array (LeRobot's vector env hands floats), or a vector
+    of `n_actions` scores, one per action (a one-hot label, or what ACT or diffusion regress towards it),
+    which plays its argmax."""
     a = np.asarray(action)
+    if a.size == n_actions and n_actions > 1 and a.ndim >= 1:
+        scores = a.reshape(-1).astype(np.float64)
+        if not np.isfinite(scores).all():
+            raise ValueError(f"action scores must be finite, got {scores.tolist()}")
+        return int(np.argmax(scores))
     if a.size != 1:
-        raise ValueError(f"action must be a single integer id, got an array of shape {a.shape}")
+        raise ValueError(
+            f"action must be a single integer id or a vector of {n_actions} action scores, "
+            f"got an array of shape {a.shape}"
+        )
     value = float(a.reshape(()))
     if not math.isfinite(value):
         raise ValueError(f"action must be finite, got {value}")
