@@ -40,6 +40,12 @@ def parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--no-mcap", action="store_true", help="do not write an MCAP log")
     p.add_argument("--resume", action="store_true", help="append to an existing dataset at --root")
+    p.add_argument(
+        "--action-encoding",
+        choices=["id", "onehot"],
+        default="id",
+        help="`action` as an int64 id (point_bc) or a float32 one-hot vector (ACT, diffusion) (default: id)",
+    )
     return p
 
 
@@ -71,6 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         video=args.video,
         mcap=mcap,
         resume=args.resume,
+        action_encoding=args.action_encoding,
     )
     kept = Teleop(cfg).run()
     print(f"kept {kept} episodes -> {args.root}" + (f" (log: {mcap})" if mcap else ""))

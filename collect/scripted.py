@@ -52,6 +52,12 @@ def parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--resume", action="store_true", help="append to an existing dataset at --root")
     p.add_argument(
+        "--action-encoding",
+        choices=["id", "onehot"],
+        default="id",
+        help="`action` as an int64 id (point_bc) or a float32 one-hot vector (ACT, diffusion) (default: id)",
+    )
+    p.add_argument(
         "--noise",
         type=float,
         default=0.0,
@@ -85,6 +91,7 @@ def main(argv: list[str] | None = None) -> int:
         mcap_dir=args.mcap,
         resume=args.resume,
         noise=args.noise,
+        action_encoding=args.action_encoding,
     )
     if args.push_to_hub:
         check_hub()  # a missing token or an unreachable Hub says so before an hour of collecting

@@ -115,3 +115,15 @@ def test_dart_noise_executes_other_actions_but_labels_the_experts(scripted_run):
     eps = episodes(load(scripted_run["root"]))
     differs = np.concatenate([e[ACTION] != e[EXECUTED_ACTION] for e in eps])
     assert 0 < differs.mean() < 0.3
+
+
+def test_onehot_actions_are_the_labels_as_vectors_and_replay(tmp_path):
+    root = tmp_path / "ds"
+    argv = ["--task", "MR-T1-v0", "--episodes", "2", "--root", str(root), "--workers", "1"]
+    assert main([*argv, "--action-encoding", "onehot"]) == 0
+    ds = load(root)
+    assert ds.features[ACTION]["dtype"] == "float32" and tuple(ds.features[ACTION]["shape"]) == (18,)
+    cols = ds.hf_dataset.with_format("numpy")
+    onehot, executed = np.stack(cols[ACTION]), np.asarray(cols[EXECUTED_ACTION]).reshape(-1)
+    assert (onehot.sum(axis=1) == 1).all() and (onehot.argmax(axis=1) == executed).all()  # no noise
+    assert ds[0][ACTION].shape == (18,)

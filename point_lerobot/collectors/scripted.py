@@ -57,6 +57,8 @@ class ScriptedJob:
     mcap_dir: Path | None = None
     resume: bool = False
     noise: float = 0.0
+    action_encoding: str = "id"
+    """`onehot` writes `action` as a float32 one-hot vector (for ACT or diffusion); see data.schema."""
 
 
 @dataclass
@@ -181,7 +183,7 @@ def _recorder(world: WorldSpec, job: ScriptedJob, env: gym.Env, root: Path, mcap
     return EpisodeRecorder(
         root,
         job.repo_id,
-        schema_of(world, env, job.view),
+        schema_of(world, env, job.view, job.action_encoding),
         int(env.metadata["render_fps"]),
         env.unwrapped.task_description,
         world.robot_type,
@@ -249,7 +251,7 @@ def _plan(job: ScriptedJob) -> tuple[_Plan, Summary]:
     check_job(job)
     world = open_world(job.env)
     env = make_env(world, job.task, job.image_size, job.view)  # a bad task, size or view fails here
-    schema = schema_of(world, env, job.view)
+    schema = schema_of(world, env, job.view, job.action_encoding)
     root = Path(job.root)
     check_root(root, job.resume)
     parts, summary = shard_dir.parts_dir(root), Summary()

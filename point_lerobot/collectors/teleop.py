@@ -48,6 +48,7 @@ class TeleopConfig:
     video: bool = False
     mcap: Path | None = None
     resume: bool = False
+    action_encoding: str = "id"
 
 
 class Teleop:
@@ -58,7 +59,7 @@ class Teleop:
 
         self.cfg, self.pg = cfg, pygame
         self.env = make_env(cfg.world, cfg.task, cfg.image_size, cfg.view)
-        self.schema = schema_of(cfg.world, self.env, cfg.view)
+        self.schema = schema_of(cfg.world, self.env, cfg.view, cfg.action_encoding)
         self.keyboard = cfg.world.keyboard
         self.fps = int(self.env.metadata["render_fps"])
         header = {

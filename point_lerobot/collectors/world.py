@@ -32,5 +32,8 @@ def make_env(world: WorldSpec, task: str, image_size: int, view: str) -> gym.Env
         raise DataError(f"--env {world.name}: {e}") from None
 
 
-def schema_of(world: WorldSpec, env: gym.Env, view: str) -> Schema:
-    return Schema.from_space(env.observation_space, camera=view, state_names=world.state_names)
+def schema_of(world: WorldSpec, env: gym.Env, view: str, action_encoding: str = "id") -> Schema:
+    schema = Schema.from_space(
+        env.observation_space, camera=view, state_names=world.state_names, n_actions=int(env.action_space.n)
+    )
+    return schema.with_action_encoding(action_encoding)
