@@ -1,5 +1,6 @@
 """`python -m collect.convert LOG.mcap [more.mcap] --root DIR --repo-id local/NAME`: rebuild a LeRobot
-dataset from the kept episodes of collector MCAP logs (a log cut off by a crash converts up to the cut)."""
+dataset from the kept episodes of collector MCAP logs (a log cut off by a crash converts up to the cut;
+a damaged chunk is skipped and the episodes it cost are named, with exit code 1)."""
 
 import argparse
 import sys
@@ -30,16 +31,25 @@ def main(argv: list[str] | None = None) -> int:
     )
     for r in s.reports:
         print(f"{r.path}: {r.kept} kept, {r.discarded} discarded, {r.incomplete} unfinished episodes")
-        if r.damage:
-            print(
-                f"warning: {r.damage}; every complete kept episode before that point was converted",
-                file=sys.stderr,
+        for damage in r.damage:
+            print(f"warning: {damage}", file=sys.stderr)
+        if r.corrupt:
+            lost = (
+                f"log episodes {r.lost}" if r.lost else "no known episode (the damaged bytes may hold some)"
             )
-    if not s.episodes:
+            print(
+                f"warning: {r.path}: lost to damage: {lost}; every intact episode converted", file=sys.stderr
+            )
+    if s.skipped:
+        print(f"skipped {s.skipped} episodes whose episode seed is already in the dataset")
+    if s.episodes:
+        print(f"wrote {s.episodes} episodes ({s.frames} frames) -> {args.root}")
+    elif s.skipped:
+        print(f"nothing new: every kept episode is already in {args.root}")
+    else:
         print("no kept episodes in the logs; no dataset written", file=sys.stderr)
         return 1
-    print(f"wrote {s.episodes} episodes ({s.frames} frames) -> {args.root}")
-    return 0
+    return 1 if any(r.corrupt for r in s.reports) else 0
 
 
 if __name__ == "__main__":

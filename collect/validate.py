@@ -1,5 +1,6 @@
-"""`python -m collect.validate DIR`: load a dataset with LeRobot and list episodes, frames, fps, features
-and problems; exits 1 when there are problems."""
+"""`python -m collect.validate DIR`: check that every file LeRobot reads is there and finished, load the
+dataset with LeRobot and list episodes, frames, fps, features and problems; exits 1 when there are
+problems (a damaged file is named, with how to rebuild it), 2 when DIR does not exist."""
 
 import argparse
 from pathlib import Path

@@ -13,7 +13,8 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from collect._cli import run
 from collect.convert import main as convert_main
-from point_lerobot.data.mcap_log import LogReport, read_log
+from point_lerobot.data.errors import DataError
+from point_lerobot.data.mcap_log import LogReport, read_header, read_log
 
 
 def convert(*argv) -> int:
@@ -46,7 +47,7 @@ def test_truncated_log_keeps_every_complete_episode(scripted_run, tmp_path):
         seeds = [e.seed for e in read_log(path, report)]
         assert seeds == kept[: len(seeds)] and report.damage
     # a log cut just after its last keep still holds all of them
-    assert len(kept) == full.kept == 2 and full.damage is None
+    assert len(kept) == full.kept == 2 and not full.damage and not full.corrupt
 
 
 def test_corrupted_log_is_reported_in_one_line(scripted_run, tmp_path, capsys):
@@ -68,6 +69,15 @@ def test_not_a_log_is_an_error(tmp_path, capsys, content):
     assert convert(path, "--root", tmp_path / "out") == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("error:") and len(err.splitlines()) == 1 and not (tmp_path / "out").exists()
+
+
+def readable_header(path) -> bool:
+    """The collector creates its log, then writes the header: between the two the log is not readable yet."""
+    try:
+        read_header(path)
+    except DataError:
+        return False
+    return True
 
 
 def test_kill_9_mid_collection_loses_no_kept_episode(tmp_path):
@@ -92,7 +102,7 @@ def test_kill_9_mid_collection_loses_no_kept_episode(tmp_path):
         deadline = time.time() + 120
         while time.time() < deadline:
             found = list(logs_dir.glob("*.mcap"))
-            if found:
+            if found and readable_header(found[0]):
                 report = LogReport(found[0])
                 if sum(1 for _ in read_log(found[0], report)) >= 3:
                     break

@@ -8,6 +8,7 @@ from lerobot.datasets.dataset_metadata import LeRobotDatasetMetadata
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from point_lerobot.data.errors import DataError
+from point_lerobot.data.integrity import REBUILD, check_dataset_files
 from point_lerobot.data.mcap_log import DISCARD, KEEP, START, McapLogWriter
 from point_lerobot.data.quiet import silence_libraries, video_backend
 from point_lerobot.data.schema import EPISODE_SEED, Frame, Schema
@@ -18,17 +19,28 @@ IMAGE_WRITER_THREADS = 2
 
 
 def check_root(root: Path, resume: bool) -> None:
-    """A root that exists is only ever appended to, and only when asked (--resume)."""
+    """A root that exists is only ever appended to, only when asked (--resume), and only when intact."""
     if root.exists() and not resume:
         raise DataError(
             f"dataset root {root} already exists; pass --resume to append to it or pick a new --root"
         )
     if resume and root.exists() and not (root / "meta" / "info.json").is_file():
         raise DataError(f"--resume: {root} exists but is not a LeRobot dataset (no meta/info.json)")
+    if resume and root.exists():
+        check_dataset(root, "--resume")
+
+
+def check_dataset(root: Path, action: str) -> None:
+    """A damaged dataset is named with its first bad file before LeRobot, which would look for a Hub copy."""
+    problems = check_dataset_files(root)
+    if problems:
+        more = f" ({len(problems) - 1} more: `python -m collect.validate {root}`)" if problems[1:] else ""
+        raise DataError(f"{action}: {problems[0]}; {REBUILD}{more}")
 
 
 def check_features(root: Path, repo_id: str, features: dict) -> None:
     """Resuming must not mix schemas: same keys, dtypes and shapes as the new episodes."""
+    check_dataset(root, "--resume")
     existing = LeRobotDatasetMetadata(repo_id, root=root).features
     for key, ft in features.items():
         if key not in existing:
@@ -46,6 +58,7 @@ def recorded_seeds(root: Path, repo_id: str) -> list[int]:
     """Every episode's seed in an existing dataset (empty when there is none)."""
     if not (root / "meta" / "info.json").is_file():
         return []
+    check_dataset(root, "reading episode seeds")
     ds = LeRobotDataset(repo_id, root=root, video_backend=video_backend())
     if EPISODE_SEED not in ds.features:
         return []

@@ -1,5 +1,6 @@
-"""Checks a dataset the way training will read it (LeRobot's own loader) and lists what is wrong:
-a missing or misshapen action, images of the wrong shape, empty episodes, non-integer actions."""
+"""Checks a dataset the way training will read it and lists what is wrong: a missing or unfinished file
+(checked first, by name), then through LeRobot's own loader a missing or misshapen action, no observation,
+images of the wrong shape, empty episodes, non-integer actions."""
 
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -7,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from point_lerobot.data.errors import DataError
+from point_lerobot.data.integrity import REBUILD, check_dataset_files, read_info
 from point_lerobot.data.quiet import silence_libraries, video_backend
 from point_lerobot.data.schema import ACTION
 
@@ -19,6 +21,7 @@ class ValidationReport:
     fps: int = 0
     features: dict[str, dict] = field(default_factory=dict)
     problems: list[str] = field(default_factory=list)
+    advice: str | None = None
 
     def lines(self) -> list[str]:
         out = [
@@ -28,7 +31,7 @@ class ValidationReport:
         ]
         out += [f"  {k:<28} {ft['dtype']:<8} {tuple(ft['shape'])}" for k, ft in self.features.items()]
         out += [f"problem: {p}" for p in self.problems] or ["problems: none"]
-        return out
+        return out + ([f"fix: {self.advice}"] if self.advice else [])
 
 
 def load_dataset(root: Path, repo_id: str = "local/dataset"):
@@ -70,7 +73,11 @@ def _check_images(ds, problems: list[str]) -> None:
         return
     for ep in range(ds.meta.total_episodes):
         start = int(ds.meta.episodes[ep]["dataset_from_index"])
-        item = ds[start]
+        try:
+            item = ds[start]
+        except Exception as e:  # a damaged PNG or video frame: name the episode, not the decoder's stack
+            problems.append(f"episode {ep} does not decode: {type(e).__name__}: {e}")
+            return
         for key in keys:
             h, w, c = ds.features[key]["shape"]
             got = tuple(item[key].shape)
@@ -79,10 +86,31 @@ def _check_images(ds, problems: list[str]) -> None:
                 return
 
 
+def _check_observations(ds, problems: list[str]) -> None:
+    if not any(k.startswith("observation.") for k in ds.features):
+        problems.append("no `observation.*` feature: a policy would have nothing to observe")
+
+
 def validate_dataset(root: str | Path) -> ValidationReport:
+    """Problems go into the report (exit code 1); only a root that is not a folder raises DataError."""
     root = Path(root)
-    ds = load_dataset(root)
-    report = ValidationReport(root, ds.meta.total_episodes, ds.meta.total_frames, ds.fps, dict(ds.features))
+    if not root.is_dir():
+        raise DataError(f"{root} does not exist" if not root.exists() else f"{root} is not a folder")
+    info = read_info(root) or {}
+    features = info.get("features") if isinstance(info.get("features"), dict) else {}
+    report = ValidationReport(
+        root, info.get("total_episodes", 0), info.get("total_frames", 0), info.get("fps", 0), features
+    )
+    report.problems = check_dataset_files(root)
+    if report.problems:
+        report.advice = REBUILD
+        return report
+    try:
+        ds = load_dataset(root)
+    except DataError as e:
+        report.problems.append(str(e))
+        return report
+    report.features = dict(ds.features)
     if report.episodes == 0:
         report.problems.append("the dataset has no episodes")
         return report
@@ -93,5 +121,6 @@ def validate_dataset(root: str | Path) -> ValidationReport:
     if sum(lengths) != len(ds.hf_dataset):
         report.problems.append(f"episodes list {sum(lengths)} frames but the data holds {len(ds.hf_dataset)}")
     _check_action(ds, report.problems)
+    _check_observations(ds, report.problems)
     _check_images(ds, report.problems)
     return report
