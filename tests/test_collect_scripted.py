@@ -9,6 +9,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from collect._cli import run
 from collect.scripted import main as scripted_main
+from collect.validate import main as validate_main
 from point_lerobot.data.schema import ACTION, EPISODE_SEED, EXECUTED_ACTION, SCORE
 from point_lerobot.seeds import LEROBOT_EVAL as EVAL_SEEDS
 
@@ -127,3 +128,4 @@ def test_onehot_actions_are_the_labels_as_vectors_and_replay(tmp_path):
     onehot, executed = np.stack(cols[ACTION]), np.asarray(cols[EXECUTED_ACTION]).reshape(-1)
     assert (onehot.sum(axis=1) == 1).all() and (onehot.argmax(axis=1) == executed).all()  # no noise
     assert ds[0][ACTION].shape == (18,)
+    assert run(validate_main, [str(root)]) == 0  # and so `collect.push` takes it

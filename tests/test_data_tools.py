@@ -40,6 +40,25 @@ def test_validate_reports_a_dataset_without_actions(tmp_path, capsys):
     assert "no `action` feature" in capsys.readouterr().out
 
 
+def test_validate_reports_an_action_vector_that_is_not_one_hot(tmp_path, capsys):
+    feats = {
+        "observation.state": {"dtype": "float32", "shape": (2,), "names": None},
+        "action": {"dtype": "float32", "shape": (3,), "names": None},
+    }
+    ds = LeRobotDataset.create("local/x", 8, feats, root=tmp_path / "x", use_videos=False)
+    for action in ([0, 1, 0], [0.2, 0.5, 0.3], [1, 0, 0]):
+        ds.add_frame(
+            {"observation.state": np.zeros(2, np.float32), "action": np.float32(action), "task": "t"}
+        )
+    ds.save_episode()
+    ds.finalize()
+    assert run(validate_main, [str(tmp_path / "x")]) == 1
+    assert (
+        "1 frames have an `action` of shape (3,) that is not one-hot (first at frame 1)"
+        in capsys.readouterr().out
+    )
+
+
 def test_validate_missing_root_is_an_error(tmp_path, capsys):
     assert run(validate_main, [str(tmp_path / "nothing")]) == 2
     assert capsys.readouterr().err.startswith("error:")

@@ -47,13 +47,29 @@ def load_dataset(root: Path, repo_id: str = "local/dataset"):
 
 
 def _check_action(ds, problems: list[str]) -> None:
+    """Discrete actions as ids (shape (1,), non-negative integers) or one-hot vectors (shape (n,), each
+    row a single 1), as `--action-encoding` writes them."""
     ft = ds.features.get(ACTION)
     if ft is None:
         problems.append("no `action` feature: the dataset cannot train a policy")
         return
-    if tuple(ft["shape"]) != (1,):
-        problems.append(f"`action` has shape {tuple(ft['shape'])}; discrete actions are stored as shape (1,)")
-    values = np.asarray(ds.hf_dataset.with_format("numpy")[ACTION], dtype=np.float64).reshape(-1)
+    shape = tuple(ft["shape"])
+    values = np.asarray(ds.hf_dataset.with_format("numpy")[ACTION], dtype=np.float64)
+    if shape != (1,):
+        rows = values.reshape(len(values), -1)
+        onehot = len(shape) == 1 and rows.shape[1] == shape[0] > 1
+        bad = ~(np.isin(rows, (0.0, 1.0)).all(axis=1) & (rows.sum(axis=1) == 1)) if onehot else None
+        if not onehot:
+            problems.append(
+                f"`action` has shape {shape}; discrete actions are stored as shape (1,) ids or (n,) one-hot"
+            )
+        elif bad.any():
+            problems.append(
+                f"{int(bad.sum())} frames have an `action` of shape {shape} that is not one-hot "
+                f"(first at frame {int(np.argmax(bad))})"
+            )
+        return
+    values = values.reshape(-1)
     bad = ~np.isfinite(values) | (values != np.round(values)) | (values < 0)
     if bad.any():
         problems.append(
