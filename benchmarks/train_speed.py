@@ -10,8 +10,10 @@ Set OMP_NUM_THREADS: unset, OpenMP's spinning workers made steps 2-4x slower (an
 Prints one JSON line per figure (medians over the timed steps). "point_cold" computes every target map;
 "point_cached" finds every frame's map cached; "point_expected" mixes the two by the cache's miss rate
 for a dataset of --frames frames (8,435: the 200-demo MR-T1D probe) at the default target period.
-"oreo_pretrain" is a step of OREO's first `oreo_pretrain_steps` (VQ-VAE update plus plain BC); "oreo"
-a step after them (code maps plus BC over `oreo_masks` masks).
+"oreo_pretrain" is a step of OREO's first `oreo_pretrain_steps` (VQ-VAE update plus plain BC);
+"oreo_cold" a step after them that computes every code map, "oreo_cached" one that finds every frame's
+code map cached (the frozen VQ-VAE's codes never change, so after one epoch every step is cached), both
+with BC over `oreo_masks` masks.
 """
 
 import argparse
@@ -36,7 +38,8 @@ VARIANTS: dict[str, tuple[str, dict]] = {
     "cutout": ("cutout", {}),
     "mixreg": ("mixreg", {}),
     "oreo_pretrain": ("oreo", {"oreo_pretrain_steps": 10**9}),
-    "oreo": ("oreo", {"oreo_pretrain_steps": 0}),
+    "oreo_cold": ("oreo", {"oreo_pretrain_steps": 0}),
+    "oreo_cached": ("oreo", {"oreo_pretrain_steps": 0}),
     "clop": ("clop", {}),
 }
 
@@ -78,9 +81,9 @@ def main() -> None:
     torch.manual_seed(0)
     b, s = args.batch_size, args.image_size
     batch = {OBS_IMAGE: torch.rand(b, 3, s, s), ACTION: torch.randint(0, 18, (b,)).float()}
-    cached = {**batch, "index": torch.arange(b)}  # without `index` (point_cold) POINT has no cache
+    cached = {**batch, "index": torch.arange(b)}  # without `index` (the cold runs) there is no cache
     runs = {
-        name: (make_policy(regularizer, s, **overrides), cached if name == "point_cached" else batch)
+        name: (make_policy(regularizer, s, **overrides), cached if name.endswith("_cached") else batch)
         for name, (regularizer, overrides) in VARIANTS.items()
     }
     common = {

@@ -201,6 +201,70 @@ def test_oreo_resumes_from_a_checkpoint_without_pretraining_again(tmp_path):
     assert "vq_loss" not in train_step(loaded, batch, loaded_opt)
 
 
+def stages_equal(policy: PointBCPolicy) -> bool:
+    """Whether the policy encoder's IMPALA stages hold the VQ-VAE encoder's weights."""
+    policy_stages = policy.model.encoder(OBS_IMAGE).stages.state_dict()
+    vq_stages = policy.regularizer.vqvae(OBS_IMAGE).encoder[0].state_dict()
+    return all(torch.equal(policy_stages[name], vq_stages[name]) for name in vq_stages)
+
+
+def test_oreo_starts_the_policy_encoder_from_the_pretrained_vqvae_encoder():
+    config = make_config(regularizer="oreo", oreo_pretrain_steps=2, oreo_codes=16)
+    policy = PointBCPolicy(config)
+    optimizer = config.get_optimizer_preset().build(policy.get_optim_params())
+    train_step(policy, make_batch(config, batch_size=4, seed=0), optimizer)
+    assert not stages_equal(policy)  # still pre-training: BC trains its own encoder
+    train_step(policy, make_batch(config, batch_size=4, seed=1), optimizer)  # the last pre-training step
+    assert policy.regularizer.pretrained and stages_equal(policy)
+    params = {id(p) for p in policy.model.encoder(OBS_IMAGE).stages.parameters()}
+    assert params <= {id(p) for group in optimizer.param_groups for p in group["params"]}  # still trained
+    train_step(policy, make_batch(config, batch_size=4, seed=2), optimizer)
+    assert not stages_equal(policy)  # copied once; BC then trains the encoder on from there
+
+
+def test_oreo_without_pretraining_starts_from_the_fresh_vqvae_encoder_and_resumes_without_a_copy(tmp_path):
+    config = make_config(regularizer="oreo", oreo_pretrain_steps=0, oreo_codes=16)
+    policy = PointBCPolicy(config)
+    assert stages_equal(policy)
+    optimizer = config.get_optimizer_preset().build(policy.get_optim_params())
+    train_step(policy, make_batch(config, batch_size=4), optimizer)
+    policy.save_pretrained(tmp_path)
+    loaded = PointBCPolicy.from_pretrained(tmp_path)
+    trained = loaded.model.encoder(OBS_IMAGE).stages.state_dict()
+    loaded_opt = config.get_optimizer_preset().build(loaded.get_optim_params())
+    loaded_opt.param_groups[0]["lr"] = 0.0  # a step that changes nothing unless the VQ-VAE is copied in
+    train_step(loaded, make_batch(config, batch_size=4, seed=1), loaded_opt)
+    after = loaded.model.encoder(OBS_IMAGE).stages.state_dict()
+    assert not stages_equal(loaded) and all(torch.equal(trained[k], after[k]) for k in trained)
+
+
+def test_oreo_computes_each_frames_codes_once_and_looks_them_up_by_index():
+    config = make_config(regularizer="oreo", oreo_pretrain_steps=0, oreo_codes=16)
+    reg = PointBCPolicy(config).train().regularizer
+    vqvae, index = reg.vqvae(OBS_IMAGE), torch.arange(4)
+    images, other = torch.rand(4, 3, 32, 32), torch.rand(4, 3, 32, 32)
+    with torch.no_grad():  # a fresh codebook sits near 0, one code for every cell: use the frames' own
+        z = vqvae.encoder(torch.cat([images, other]))  # (8, 64, 4, 4)
+        vqvae.codebook.weight.copy_(torch.cat([z[:, :, 0, 0], z[:, :, 1, 1]]))  # a code per frame and cell
+    fresh = vqvae.codes(images)
+    assert not torch.equal(vqvae.codes(other), fresh)
+    assert torch.equal(reg.codes(OBS_IMAGE, images, index), fresh)
+    # Other images under the same indices get the cached codes: the cache is keyed by frame index.
+    assert torch.equal(reg.codes(OBS_IMAGE, other, index), fresh)
+    assert torch.equal(reg.codes(OBS_IMAGE, other, index + 4), vqvae.codes(other))  # new frames: computed
+    assert torch.equal(reg.codes(OBS_IMAGE, other, None), vqvae.codes(other))  # no index: computed
+    reg.augment({OBS_IMAGE: other}, index)  # the training step's hook goes through the cache
+    assert torch.equal(reg._codes[OBS_IMAGE], fresh)
+
+
+def test_oreo_cache_off_computes_the_codes_every_step():
+    config = make_config(regularizer="oreo", oreo_pretrain_steps=0, oreo_codes=16, oreo_cache_codes=False)
+    reg = PointBCPolicy(config).train().regularizer
+    index, other = torch.arange(4), torch.rand(4, 3, 32, 32)
+    reg.codes(OBS_IMAGE, torch.rand(4, 3, 32, 32), index)
+    assert torch.equal(reg.codes(OBS_IMAGE, other, index), reg.vqvae(OBS_IMAGE).codes(other))
+
+
 @pytest.mark.parametrize(
     "field,value,rule",
     [

@@ -5,9 +5,13 @@ distribution brings `--policy.type=point_bc` and `--env.type=magical`.
 """
 
 import point_lerobot.envs.lerobot  # noqa: F401  (registers --env.type=magical)
+from point_lerobot.quiet_video import quiet_torchcodec
 
 from .configuration_point_bc import PointBCConfig
 from .modeling_point_bc import PointBCPolicy
 from .processor_point_bc import make_point_bc_pre_post_processors
+
+# LeRobot imports this plugin before it parses the command line, where it first picks a video decoder.
+quiet_torchcodec()
 
 __all__ = ["PointBCConfig", "PointBCPolicy", "make_point_bc_pre_post_processors"]

@@ -70,9 +70,13 @@ class PointBCConfig(PreTrainedConfig):
         oreo_code_dim: Size of each VQ-VAE code.
         oreo_commitment: Weight of the VQ-VAE's commitment loss.
         oreo_pretrain_steps: Training steps of the VQ-VAE, the first ones of the run, on the trainer's
-            batches with its own Adam; the policy does plain BC meanwhile and the masks start after.
+            batches with its own Adam; the policy does plain BC meanwhile, then its encoder's IMPALA
+            stages are set to the VQ-VAE encoder's (as OREO's code initialises them) and the masks start.
         oreo_masks: Random code masks per sample whose BC losses are averaged.
         oreo_lr: Learning rate of the VQ-VAE's Adam.
+        oreo_cache_codes: Compute each frame's code map once, keyed by the batch's dataset `index` (the
+            frozen VQ-VAE gives a frame the same codes every time; OREO's code computes them once before
+            BC). Turn it off when the dataset applies random image transforms.
         frame_cache: When the policy is built for training on a dataset of PNG frames, decode every frame
             once into uint8 tensors on the policy's device and take each batch's frames from there by
             the dataset `index`, so that LeRobot's reader stops decoding images every step (see
@@ -135,6 +139,7 @@ class PointBCConfig(PreTrainedConfig):
     oreo_pretrain_steps: int = 1000
     oreo_masks: int = 5  # OREO's --num_mask
     oreo_lr: float = 3e-4
+    oreo_cache_codes: bool = True
 
     # Decoded-frame cache: a 200-demo MatchRegion dataset at 64 px is about 100 MiB.
     frame_cache: bool = True

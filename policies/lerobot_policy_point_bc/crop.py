@@ -38,5 +38,5 @@ class CropRegularizer(Regularizer):
         self.keys = set(config.point_image_keys)
         self.pad = config.crop_pad
 
-    def augment(self, images: dict[str, Tensor]) -> dict[str, Tensor]:
+    def augment(self, images: dict[str, Tensor], index: Tensor | None = None) -> dict[str, Tensor]:
         return {key: random_shift(x, self.pad) if key in self.keys else x for key, x in images.items()}

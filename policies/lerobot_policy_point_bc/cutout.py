@@ -49,5 +49,5 @@ class CutoutRegularizer(Regularizer):
         self.keys = set(config.point_image_keys)
         self.size = config.cutout_size
 
-    def augment(self, images: dict[str, Tensor]) -> dict[str, Tensor]:
+    def augment(self, images: dict[str, Tensor], index: Tensor | None = None) -> dict[str, Tensor]:
         return {key: cutout(x, self.size) if key in self.keys else x for key, x in images.items()}

@@ -44,7 +44,7 @@ class MixRegRegularizer(Regularizer):
         self.alpha = config.mixreg_alpha
         self._mixing: tuple[Tensor, Tensor] | None = None  # this step's (weights, partners)
 
-    def augment(self, images: dict[str, Tensor]) -> dict[str, Tensor]:
+    def augment(self, images: dict[str, Tensor], index: Tensor | None = None) -> dict[str, Tensor]:
         first = next(iter(images.values()))
         weights, partners = draw_mixing(first.shape[0], self.alpha, first.device)
         self._mixing = weights, partners

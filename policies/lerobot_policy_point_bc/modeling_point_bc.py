@@ -200,7 +200,7 @@ class PointBCPolicy(PreTrainedPolicy):
         actions = batch[ACTION].reshape(batch_size, -1)[:, 0].long()  # (B,); a (1,) feature may arrive (1, B)
         hook = None
         if self.training:
-            images = self.regularizer.augment(images)
+            images = self.regularizer.augment(images, batch.get("index"))
             hook = self.regularizer.feature_map
         logits, features = self.model(images, state, hook)
         targets = actions.repeat(logits.shape[0] // batch_size)  # (V * B,): one copy per stacked view

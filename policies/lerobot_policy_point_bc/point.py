@@ -15,6 +15,7 @@ from .discriminator import (
     position_penalty,
     random_partners,
 )
+from .index_cache import IndexCache
 from .regularizers import Regularizer, StepContext
 
 if TYPE_CHECKING:
@@ -40,35 +41,6 @@ def sample_points(maps: Tensor, n: int, temperature: float = 1.0) -> Tensor:
     return torch.stack([x, y], dim=-1)
 
 
-class MapCache:
-    """Target maps per dataset frame index, valid until the next target copy."""
-
-    def __init__(self) -> None:
-        self.maps: Tensor | None = None  # (capacity, h, w)
-        self.valid: Tensor | None = None  # (capacity,) bool
-
-    def lookup(self, index: Tensor, hw: tuple[int, int]) -> tuple[Tensor, Tensor]:
-        """-> (maps (B, h, w), hit mask (B,)); rows that missed hold garbage."""
-        needed = int(index.max()) + 1
-        if self.maps is None or self.maps.shape[0] < needed:
-            capacity = max(needed, 2 * (0 if self.maps is None else self.maps.shape[0]))
-            maps = torch.zeros(capacity, *hw, device=index.device)
-            valid = torch.zeros(capacity, dtype=torch.bool, device=index.device)
-            if self.maps is not None:
-                maps[: self.maps.shape[0]] = self.maps
-                valid[: self.valid.shape[0]] = self.valid
-            self.maps, self.valid = maps, valid
-        return self.maps[index], self.valid[index]
-
-    def store(self, index: Tensor, maps: Tensor) -> None:
-        self.maps[index] = maps.to(self.maps.dtype)
-        self.valid[index] = True
-
-    def clear(self) -> None:
-        if self.valid is not None:
-            self.valid.zero_()
-
-
 class PointRegularizer(Regularizer):
     """L_BC + lambda * mean(log D(p_i, f_i)), with p_i drawn from a frozen target copy's GradCAM++ maps.
 
@@ -88,7 +60,7 @@ class PointRegularizer(Regularizer):
             }
         )
         self._disc_optimizer: torch.optim.Optimizer | None = None
-        self._caches = {key: MapCache() for key in self.keys}
+        self._caches = {key: IndexCache() for key in self.keys}
 
     def disc(self, key: str) -> PointDiscriminator:
         return self.discs[key.replace(".", "_")]

@@ -43,8 +43,9 @@ class StepContext:
 class Regularizer(nn.Module):
     """No regularization ("none"), and the hooks every regularizer may override.
 
-    Hooks run only while the policy is training, in this order: `augment` on the images before the
-    encoders (it may remember what later hooks of the same step need: mixreg's partners, OREO's codes),
+    Hooks run only while the policy is training, in this order: `augment` on the images and their
+    dataset `index` (None when the batch has none) before the encoders (it may remember what later hooks
+    of the same step need: mixreg's partners, OREO's codes),
     `feature_map` on every camera's last-stage map (B, 32, h, w) before its ReLU (it may return V views
     stacked as (V * B, ...), the same V for every camera: the state and the actions are repeated to
     match, so the BC loss averages over the views), `bc_loss` on the logits and expert actions, `loss`
@@ -55,7 +56,7 @@ class Regularizer(nn.Module):
     def __init__(self, config: "PointBCConfig", model: "PointBCModel"):
         super().__init__()
 
-    def augment(self, images: dict[str, Tensor]) -> dict[str, Tensor]:
+    def augment(self, images: dict[str, Tensor], index: Tensor | None = None) -> dict[str, Tensor]:
         return images
 
     def feature_map(self, key: str, fmap: Tensor) -> Tensor:

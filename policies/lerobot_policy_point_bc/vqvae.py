@@ -6,7 +6,7 @@ import torch
 import torch.nn.functional as F  # noqa: N812
 from torch import Tensor, nn
 
-from .impala import IMPALA_CHANNELS, impala_stages
+from .impala import IMPALA_CHANNELS, impala_map_size, impala_stages
 
 
 def upsampling_decoder(code_dim: int, out_channels: int) -> nn.Sequential:
@@ -43,6 +43,11 @@ class VQVAE(nn.Module):
             ids = torch.cdist(flat, self.codebook.weight).argmin(dim=1)
         quantized = self.codebook(ids).view(z.shape[0], z.shape[2], z.shape[3], -1).permute(0, 3, 1, 2)
         return quantized, ids.view(z.shape[0], z.shape[2], z.shape[3])
+
+    @staticmethod
+    def code_map_hw(image_hw: tuple[int, int]) -> tuple[int, int]:
+        """(h, w) of the code map of images (H, W): the IMPALA stages' map, cell for cell."""
+        return impala_map_size(image_hw[0]), impala_map_size(image_hw[1])
 
     @torch.no_grad()
     def codes(self, images: Tensor) -> Tensor:
