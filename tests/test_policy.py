@@ -21,7 +21,7 @@ def make_config(cameras=(OBS_IMAGE,), size=32, state_dim=4, **overrides) -> Poin
     inputs = {cam: PolicyFeature(FeatureType.VISUAL, (3, size, size)) for cam in cameras}
     if state_dim:
         inputs[OBS_STATE] = PolicyFeature(FeatureType.STATE, (state_dim,))
-    defaults = {"device": "cpu", "point_warmup_steps": 0}
+    defaults = {"device": "cpu", "point_warmup_steps": 0, "n_actions": 18}
     return PointBCConfig(
         input_features=inputs,
         output_features={ACTION: PolicyFeature(FeatureType.ACTION, (1,))},
@@ -266,11 +266,32 @@ def test_unknown_regularizer_is_refused():
         make_config(regularizer="pointt")
 
 
-def test_continuous_action_feature_is_refused():
+def test_an_action_feature_that_is_neither_an_id_nor_one_hot_is_refused():
     config = make_config()
-    config.output_features = {ACTION: PolicyFeature(FeatureType.ACTION, (7,))}
-    with pytest.raises(ValueError, match=r"must have shape \(1,\)"):
+    config.output_features = {ACTION: PolicyFeature(FeatureType.ACTION, (2, 3))}
+    with pytest.raises(ValueError, match=r"must have shape \(1,\) holding a discrete action id or \(n,\)"):
         PointBCPolicy(config)
+    config.output_features = {ACTION: PolicyFeature(FeatureType.ACTION, (7,))}
+    with pytest.raises(ValueError, match="`n_actions` must equal the length of the one-hot `action`, 7"):
+        PointBCPolicy(config)
+
+
+def test_one_hot_actions_train_as_their_ids_and_size_the_head():
+    ids = PointBCPolicy(make_config(regularizer="none")).train()
+    config = make_config(regularizer="none", n_actions=None)
+    config.output_features = {ACTION: PolicyFeature(FeatureType.ACTION, (18,))}
+    onehot = PointBCPolicy(config).train()
+    onehot.load_state_dict(ids.state_dict())
+    assert config.n_actions == 18
+    batch = make_batch(ids.config)
+    vectors = {**batch, ACTION: torch.eye(18)[batch[ACTION].long()]}
+    assert onehot.forward(vectors)[0].item() == pytest.approx(ids.forward(batch)[0].item())
+    assert onehot.eval().select_action(vectors).shape == (4, 1)  # ids: the envs take either
+
+
+def test_n_actions_unset_without_a_dataset_says_what_to_do():
+    with pytest.raises(ValueError, match="`n_actions` is unknown: set --policy.n_actions"):
+        PointBCPolicy(make_config(n_actions=None))
 
 
 def test_every_config_field_is_documented():

@@ -92,6 +92,14 @@ def test_lerobot_factories_refuse_a_head_smaller_than_the_dataset(dataset_root):
         make_policy(config, ds_meta=ds.meta)
 
 
+def test_n_actions_left_unset_is_read_from_the_dataset_and_saved(dataset_root, tmp_path):
+    ds = LeRobotDataset("local/tiny", root=dataset_root)
+    policy = make_policy(make_policy_config("point_bc", device="cpu"), ds_meta=ds.meta)
+    assert policy.config.n_actions == 18 and policy.model.head.out_features == 18  # largest id 17, + 1
+    policy.save_pretrained(tmp_path)
+    assert json.loads((tmp_path / "config.json").read_text())["n_actions"] == 18
+
+
 def run_cli(name: str, args: list[str]) -> subprocess.CompletedProcess:
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "SDL_VIDEODRIVER": "dummy", "SDL_AUDIODRIVER": "dummy"}
     # Unset, OpenMP's spinning workers made lerobot-train 20-40x slower per step on 2 busy cores.

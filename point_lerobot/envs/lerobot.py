@@ -51,10 +51,14 @@ class SimulatedEnvConfig(EnvConfig):
         layout_seeds: a JSON file with a list of layout seeds; evaluation episode i (seed
             `point_lerobot.seeds.LEROBOT_EVAL_SEED` + i) then plays the layout of the i-th seed, e.g. a
             dataset's training layouts.
+        action_encoding: `id` (default: the policy emits one action id, as point_bc does) or `onehot`
+            (one score per action, as ACT and diffusion trained on a `--action-encoding onehot` dataset
+            do; the env plays the argmax). LeRobot's eval sizes a policy's action output from this.
     """
 
     episode_log: str | None = None
     layout_seeds: str | None = None
+    action_encoding: str = "id"
     world: ClassVar[WorldSpec]
 
     @property
@@ -66,14 +70,21 @@ class SimulatedEnvConfig(EnvConfig):
         return self.world.namespace
 
     def _check_and_set_features(self, view: str) -> None:
-        """Checks the tasks, then sets LeRobot's features: a (1,) discrete action, the world's state and one
+        """Checks the tasks, then sets LeRobot's features: the discrete action, the world's state and one
         image or its named cameras."""
         for task in self.tasks:
             self.world.check_task(task)
+        if self.action_encoding not in ("id", "onehot"):
+            raise ValueError(
+                f"`action_encoding` must be one of ['id', 'onehot']. Got {self.action_encoding!r}."
+            )
         cameras, state_dim = self.world.cameras(view), self.world.state_dim
         image = PolicyFeature(type=FeatureType.VISUAL, shape=(self.image_size, self.image_size, 3))
         self.features = {
-            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(1,)),
+            ACTION: PolicyFeature(
+                type=FeatureType.ACTION,
+                shape=(self.world.n_actions,) if self.action_encoding == "onehot" else (1,),
+            ),
             "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(state_dim,)),
         }
         self.features_map = {ACTION: ACTION, "agent_pos": OBS_STATE}

@@ -38,6 +38,8 @@ class WorldSpec:
     tasks: Mapping[str, Any]
     """Task name -> its spec dataclass (the env's constructor arguments and its step limit)."""
     robot_type: str
+    n_actions: int
+    """The size of the Discrete action space."""
     state_names: tuple[str, ...]
     """`agent_pos`, entry by entry (LeRobot's `names` of `observation.state`)."""
     views: tuple[str, ...]

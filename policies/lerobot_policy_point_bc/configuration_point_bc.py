@@ -10,7 +10,7 @@ from .regularizers import REGULARIZERS
 
 GRADCAM_CLASSES = ("predicted", "expert")
 POINT_LOSSES = ("positive", "confusion", "minimax")
-AT_LEAST_ONE = ("n_actions", "feature_dim", "point_sample_n", "point_embed_dim", "target_update_period")
+AT_LEAST_ONE = ("feature_dim", "point_sample_n", "point_embed_dim", "target_update_period")
 
 
 @PreTrainedConfig.register_subclass("point_bc")
@@ -20,8 +20,9 @@ class PointBCConfig(PreTrainedConfig):
 
     Inputs: at least one image feature (`observation.image` or `observation.images.<camera>`), each with
     its own IMPALA encoder, and optionally `observation.state`. Output: `action` of shape (1,) holding
-    integer action ids in [0, n_actions). Choices marked *open* are this project's reconstruction of
-    details the POINT paper does not give.
+    integer action ids in [0, n_actions), or of shape (n_actions,) holding one-hot vectors (the datasets
+    `--action-encoding onehot` writes for ACT and diffusion); the policy emits ids either way. Choices
+    marked *open* are this project's reconstruction of details the POINT paper does not give.
 
     Args:
         n_obs_steps: Frames per observation (LeRobot's base-class field): each camera's encoder takes the
@@ -29,8 +30,10 @@ class PointBCConfig(PreTrainedConfig):
             variants stack 4; training reads the past frames through `observation_delta_indices`
             (clamped to the episode's first frame, as LeRobot pads) and `select_action` keeps its own
             queue. `observation.state` is the current one only: MAGICAL's variants stack images alone.
-        n_actions: Number of discrete actions (MAGICAL: 18). The dataset's largest action id must be
-            smaller; this is checked when the policy is built from dataset statistics.
+        n_actions: Number of discrete actions (MAGICAL 18, the arm 8). Left unset, it is taken from the
+            dataset when the policy is built for training: the length of a one-hot `action`, else the
+            largest action id + 1 in its statistics (then saved with the checkpoint). Given, the dataset's
+            largest id must be smaller.
         feature_dim: Size of each camera's IMPALA feature.
         normalization_mapping: Normalization mode per feature type. Images arrive as float in [0, 1]
             and IMPALA expects that range (identity); states are standardised; actions are ids (identity).
@@ -89,7 +92,7 @@ class PointBCConfig(PreTrainedConfig):
     """
 
     # Input / output structure.
-    n_actions: int = 18
+    n_actions: int | None = None
     normalization_mapping: dict[str, NormalizationMode] = field(
         default_factory=lambda: {
             "VISUAL": NormalizationMode.IDENTITY,
@@ -166,6 +169,8 @@ class PointBCConfig(PreTrainedConfig):
             raise ValueError(
                 f"`gradcam_class` must be one of {list(GRADCAM_CLASSES)}. Got '{self.gradcam_class}'."
             )
+        if self.n_actions is not None and self.n_actions < 1:
+            raise ValueError(f"`n_actions` must be at least 1. Got {self.n_actions}.")
         for name in (*AT_LEAST_ONE, "cutout_size", "oreo_codes", "oreo_code_dim", "oreo_masks"):
             if getattr(self, name) < 1:
                 raise ValueError(f"`{name}` must be at least 1. Got {getattr(self, name)}.")
@@ -195,10 +200,15 @@ class PointBCConfig(PreTrainedConfig):
                 f"observation.images.<camera>). Got {sorted(self.input_features or {})}."
             )
         action = self.action_feature
-        if action is not None and tuple(action.shape) != (1,):
+        if action is not None and (len(action.shape) != 1 or (self.onehot_actions and action.shape[0] < 2)):
             raise ValueError(
-                f"`output_features['action']` must have shape (1,) holding a discrete action id. "
-                f"Got {tuple(action.shape)}."
+                "`output_features['action']` must have shape (1,) holding a discrete action id or (n,) "
+                f"holding one-hot vectors. Got {tuple(action.shape)}."
+            )
+        if self.onehot_actions and self.n_actions not in (None, action.shape[0]):
+            raise ValueError(
+                f"`n_actions` must equal the length of the one-hot `action`, {action.shape[0]}. "
+                f"Got {self.n_actions}."
             )
         unknown = [
             c for c in self.point_cameras if c not in self.image_features and c not in self.camera_names
@@ -208,6 +218,11 @@ class PointBCConfig(PreTrainedConfig):
                 f"`point_cameras` must name image keys or cameras among {sorted(self.camera_names)}. "
                 f"Got {unknown}."
             )
+
+    @property
+    def onehot_actions(self) -> bool:
+        action = self.action_feature
+        return action is not None and tuple(action.shape) != (1,)
 
     @property
     def camera_names(self) -> dict[str, str]:

@@ -131,7 +131,7 @@ class PointBCPolicy(PreTrainedPolicy):
         stats = kwargs.get("dataset_stats")
         if stats is None and meta is not None:
             stats = meta.stats
-        check_action_range(config, stats)
+        set_n_actions(config, stats)
         self.model = PointBCModel(config)
         self.regularizer = make_regularizer(config, self.model)
         # Not a buffer: the frames stay out of checkpoints; moved to the batch's device on first use.
@@ -197,7 +197,8 @@ class PointBCPolicy(PreTrainedPolicy):
         images = self._images(batch)
         state = self._state(batch)
         batch_size = images[self.model.image_keys[0]].shape[0]
-        actions = batch[ACTION].reshape(batch_size, -1)[:, 0].long()  # (B,); a (1,) feature may arrive (1, B)
+        actions = batch[ACTION].reshape(batch_size, -1)  # a (1,) feature may arrive (1, B)
+        actions = actions.argmax(dim=1) if self.config.onehot_actions else actions[:, 0].long()  # (B,)
         hook = None
         if self.training:
             images = self.regularizer.augment(images, batch.get("index"))
@@ -224,15 +225,26 @@ class PointBCPolicy(PreTrainedPolicy):
         self.regularizer.on_step(self.model, int(self.n_steps))
 
 
-def check_action_range(config: PointBCConfig, stats: dict[str, dict[str, Any]] | None) -> None:
-    """The dataset's largest action id must fit the head: one clear error instead of a CUDA assert."""
+def set_n_actions(config: PointBCConfig, stats: dict[str, dict[str, Any]] | None) -> None:
+    """Sizes the head from the dataset when `n_actions` is unset, and checks that the dataset's largest
+    action id fits a given one: one clear error instead of a CUDA assert."""
+    if config.onehot_actions:
+        config.n_actions = config.action_feature.shape[0]
+        return
     if not stats or ACTION not in stats or "max" not in stats[ACTION]:
+        if config.n_actions is None:
+            raise ValueError(
+                "`n_actions` is unknown: set --policy.n_actions, or build the policy from a dataset whose "
+                "`action` statistics give the largest id"
+            )
         return
     largest = int(torch.as_tensor(stats[ACTION]["max"]).max().item())
     smallest = torch.as_tensor(stats[ACTION].get("min", 0)).min().item()
     if smallest < 0:
         raise ValueError(f"`action` must hold ids >= 0. Got a smallest action of {smallest}.")
-    if largest >= config.n_actions:
+    if config.n_actions is None:
+        config.n_actions = largest + 1
+    elif largest >= config.n_actions:
         raise ValueError(
             f"`n_actions` must be greater than the dataset's largest action id. Got n_actions="
             f"{config.n_actions} with largest action {largest}; set --policy.n_actions={largest + 1} or more."

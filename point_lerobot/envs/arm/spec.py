@@ -3,7 +3,7 @@
 import gymnasium as gym
 
 from point_lerobot.envs.arm.env import CAMERAS
-from point_lerobot.envs.arm.physics import ACTION_NAMES, CLOSE, OPEN
+from point_lerobot.envs.arm.physics import ACTION_NAMES, CLOSE, N_ACTIONS, OPEN
 from point_lerobot.envs.arm.tasks import NAMESPACE, TASKS
 from point_lerobot.envs.expert_rollout import Expert
 from point_lerobot.envs.world import Keyboard, WorldSpec
@@ -33,6 +33,7 @@ SPEC = WorldSpec(
     namespace=NAMESPACE,
     tasks=TASKS,
     robot_type="point_arm",
+    n_actions=N_ACTIONS,
     state_names=("z", "opening"),
     views=(),
     cameras=lambda _view: CAMERAS,

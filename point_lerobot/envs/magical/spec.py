@@ -4,7 +4,7 @@ import gymnasium as gym
 
 from point_lerobot.envs.expert_rollout import Expert
 from point_lerobot.envs.magical.env import VIEWS
-from point_lerobot.envs.magical.physics import encode_action
+from point_lerobot.envs.magical.physics import N_ACTIONS, encode_action
 from point_lerobot.envs.magical.tasks import NAMESPACE, TASKS
 from point_lerobot.envs.world import Keyboard, WorldSpec
 
@@ -31,6 +31,7 @@ SPEC = WorldSpec(
     namespace=NAMESPACE,
     tasks=TASKS,
     robot_type="magical_robot",
+    n_actions=N_ACTIONS,
     state_names=("x", "y", "cos_heading", "sin_heading"),
     views=VIEWS,
     cameras=_cameras,
