@@ -22,6 +22,7 @@ test: $(STAMP)
 	$(VENV)/bin/ruff check .
 
 test-slow: $(STAMP)
+	$(PY) -m pip install --quiet -e '.[dev,diffusion,viz]'
 	HF_HUB_OFFLINE=1 SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m pytest -q -m slow
 
 lint: $(STAMP)
