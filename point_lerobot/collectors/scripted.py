@@ -238,7 +238,6 @@ def _worker(job: ScriptedJob, index: int, slots: list[int], shard: Path, mcap: P
 
 @dataclass
 class _Plan:
-    world: WorldSpec
     root: Path
     parts: Path
     runs: list[list[int]]
@@ -265,6 +264,8 @@ def _plan(job: ScriptedJob) -> tuple[_Plan, Summary]:
         check_features(root, job.repo_id, schema.features(job.video))
     if leftover:
         complete = [s for s in leftover if shard_dir.is_complete(s)]
+        for shard in complete:  # recorded with other options, it would not merge with this run's shards
+            check_features(shard, job.repo_id, schema.features(job.video))
         summary.recovered = sum(shard_dir.shard_size(s)[0] for s in complete)
         summary.unfinished = [s for s in leftover if s not in complete]
         shard_dir.merge_shards(complete, root, job.repo_id)
@@ -277,7 +278,7 @@ def _plan(job: ScriptedJob) -> tuple[_Plan, Summary]:
     taken = [m for m in mcaps if m is not None and m.exists()]
     if taken:
         raise DataError(f"--mcap: {taken[0]} already exists (a run started in the same second?); retry")
-    return _Plan(world, root, parts, runs, shard_dir.new_shards(parts, stamp, len(runs)), mcaps), summary
+    return _Plan(root, parts, runs, shard_dir.new_shards(parts, stamp, len(runs)), mcaps), summary
 
 
 def _spawn(job: ScriptedJob, plan: _Plan, queue) -> list:
