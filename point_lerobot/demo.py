@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 from point_lerobot.envs.episode_log import read_episode_log
+from point_lerobot.seeds import LEROBOT_EVAL_SEED
 from point_lerobot.train_flags import fast_train_flags
 
 TASK = "MR-T1-v0"
@@ -118,7 +119,8 @@ def main() -> None:
     png = heatmap_grid(checkpoint, TASK, out / "heatmaps.png")
     print(f"  done in {time.perf_counter() - t:.0f} s")
 
-    print(f"\nResult on {args.eval_episodes} unseen {TASK} layouts (seeds 1000-{999 + args.eval_episodes}):")
+    last = LEROBOT_EVAL_SEED + args.eval_episodes - 1
+    print(f"\nResult on {args.eval_episodes} unseen {TASK} layouts (seeds {LEROBOT_EVAL_SEED}-{last}):")
     print(f"  mean score   {overall['avg_sum_reward']:.3f}   (targets in the goal / targets)")
     print(f"  success rate {overall['pc_success']:.1f}%")
     print(f"  progress     {progress:.3f}   (mean closed fraction of the distance to the goal)")
