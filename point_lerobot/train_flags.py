@@ -20,7 +20,7 @@ def native_cpu_bf16() -> bool:
 
 
 def fast_train_flags(device: str) -> list[str]:
-    """Flags for `lerobot-train --policy.type=point_bc` on `device` ("cpu" or "cuda")."""
+    """Flags for `lerobot-train` of point_bc or ACT (`use_amp` is LeRobot's) on `device` ("cpu", "cuda")."""
     amp = device == "cuda" or native_cpu_bf16()
     # On a CPU the step is compute-bound and the cached frames leave little to load: worker processes
     # would only take cores from the step.

@@ -91,3 +91,36 @@ def test_commands_sh_is_valid_bash(tmp_path):
     script.write_text(commands.shell_script({"OMP_NUM_THREADS": "1"}, lines))
     assert subprocess.run(["bash", "-n", str(script)]).returncode == 0
     assert "export OMP_NUM_THREADS=1" in script.read_text() and "'--dataset.root=" in script.read_text()
+
+
+def test_act_cells_train_and_evaluate_with_their_own_flags(tmp_path):
+    none, point, act = load("act-vs-point").cells
+    train = commands.train_command(act, tmp_path / "data", tmp_path / "train", "cpu")
+    for flag in [
+        "--policy.type=act", "--policy.device=cpu", "--policy.push_to_hub=false",
+        "--policy.pretrained_backbone_weights=null", "--policy.chunk_size=8", "--policy.n_action_steps=8",
+        "--seed=0", "--steps=4000", "--batch_size=64", "--save_freq=1000", "--env_eval_freq=0",
+        f"--dataset.root={tmp_path / 'data'}", f"--output_dir={tmp_path / 'train'}",
+    ]:  # fmt: skip
+        assert flag in train, flag
+    assert fast_train_flags("cpu")[0] in train  # ACT has use_amp too
+    for point_bc_only in ("--policy.regularizer", "--policy.n_actions", "--policy.point_", "--policy.frame"):
+        assert not any(c.startswith(point_bc_only) for c in train), point_bc_only
+    assert not any(c.startswith("--policy.target_update_period") for c in train)  # [train]'s, point_bc's
+
+    test = commands.eval_command(act, tmp_path / "ckpt", "cpu", act.evals[0], tmp_path / "e")
+    assert "--env.action_encoding=onehot" in test and f"--seed={seeds.TEST.start}" in test
+    assert "--env.view=ego" in test and "--eval.n_episodes=200" in test
+    for cell in (none, point):
+        cmd = commands.train_command(cell, tmp_path / "data", tmp_path / "train", "cpu")
+        assert "--policy.type=point_bc" in cmd and "--policy.n_actions=18" in cmd
+        assert "--policy.point_warmup_steps=1000" in cmd and "--policy.push_to_hub=false" not in cmd
+        played = commands.eval_command(cell, tmp_path / "ckpt", "cpu", cell.evals[0], tmp_path / "e")
+        assert not any(c.startswith("--env.action_encoding") for c in played)
+
+
+def test_only_a_grid_with_lerobot_policies_collects_one_hot_actions(tmp_path):
+    onehot = commands.collect_command(load("act-vs-point").datasets[0], tmp_path / "d", 2)
+    assert onehot[onehot.index("--action-encoding") + 1] == "onehot"
+    assert onehot[onehot.index("--view") + 1] == "ego" and onehot[onehot.index("--episodes") + 1] == "200"
+    assert "--action-encoding" not in commands.collect_command(load("smoke").datasets[0], tmp_path / "d", 2)

@@ -48,6 +48,40 @@ BAD = {
         GOOD.replace("steps = 10", 'steps = 10\ncheckpoint = "best-val"'),
         "bad.toml: [train] save_freq: must be in [1, steps)",
     ),
+    "unknown policy": (
+        GOOD.replace("seeds = [0]", 'policies = ["actt"]\nseeds = [0]'),
+        "bad.toml: [policies[0]] name: unknown policy 'actt'; did you mean 'act'? (known: act; point_bc's "
+        "cells are its `regularizers`)",
+    ),
+    "a point_bc field on ACT": (
+        GOOD.replace(
+            "seeds = [0]", 'policies = [{ name = "act", overrides = { point_lambda = 1.0 } }]\nseeds = [0]'
+        ),
+        "bad.toml: [policies[0]] overrides.point_lambda: unknown act field",
+    ),
+    "an ACT field of the wrong type": (
+        GOOD.replace(
+            "seeds = [0]", 'policies = [{ name = "act", overrides = { chunk_size = "8" } }]\nseeds = [0]'
+        ),
+        "bad.toml: [policies[0]] overrides.chunk_size: must be of type int; got '8'",
+    ),
+    "more action steps than ACT's chunk": (
+        GOOD.replace(
+            "seeds = [0]", 'policies = [{ name = "act", overrides = { chunk_size = 8 } }]\nseeds = [0]'
+        ),
+        "bad.toml: [policies[0]] overrides.n_action_steps: must be at most ACT's chunk_size (8); got 100",
+    ),
+    "stacked frames for every cell, ACT included": (
+        GOOD.replace("seeds = [0]", 'policies = ["act"]\nseeds = [0]') + "overrides = { n_obs_steps = 4 }\n",
+        "bad.toml: [train] overrides.n_obs_steps: ACT handles one observation step only (ACTConfig refuses "
+        "others); got 4; a [train] override applies to every policy with the field: set it per regularizer",
+    ),
+    "a [train] field no policy of the grid has": (
+        GOOD.replace("seeds = [0]", 'policies = ["act"]\nseeds = [0]')
+        + "overrides = { point_lamda = 1.0 }\n",
+        "bad.toml: [train] overrides.point_lamda: unknown point_bc or act field; did you mean "
+        "'point_lambda'?",
+    ),
 }
 
 
@@ -69,14 +103,19 @@ def test_a_missing_grid_names_the_shipped_ones(tmp_path):
 
 
 def test_shipped_grids_expand_into_the_cells_of_the_issue():
-    shipped = ["cpu-small", "cpu-small-allo", "data-size", "distractors", "fidelity", "levers", "smoke"]
-    shipped.append("table1")
+    shipped = ["act-vs-point", "cpu-small", "cpu-small-allo", "data-size", "distractors", "fidelity"]
+    shipped += ["levers", "smoke", "table1"]
     assert shipped_grids() == shipped
     counts = {name: len(load(name).cells) for name in shipped_grids()}
     assert counts == {
         "smoke": 2, "cpu-small": 24, "cpu-small-allo": 12, "table1": 120, "distractors": 9,
-        "data-size": 36, "fidelity": 8, "levers": 33,
+        "data-size": 36, "fidelity": 8, "levers": 33, "act-vs-point": 3,
     }  # fmt: skip
+    act = load("act-vs-point")
+    assert [(c.policy, c.regularizer.tag) for c in act.cells] == [
+        ("point_bc", "none"), ("point_bc", "point"), ("act", "act")
+    ]  # fmt: skip
+    assert [(s.name, s.episodes) for s in act.cells[2].evals] == [("test", 200), ("training", 50)]
     table1 = load("table1")
     demos = {d.task: d.demos for d in table1.datasets}
     assert demos == {"MR-T1-v0": 50, "MR-T1D-v0": 100, "MR-T2-v0": 100, "MR-T2D-v0": 100, "MR-T3-v0": 100}
@@ -149,6 +188,45 @@ def test_the_catalog_reads_the_policy_without_importing_it():
     own = {f.name for f in fields(PointBCConfig)}
     assert set(catalog.policy_fields()) <= own
     assert {"point_lambda", "dropout_p", "target_update_period"} <= set(catalog.policy_fields())
+
+
+def test_act_cells_share_one_one_hot_dataset_and_get_only_their_own_overrides():
+    grid = load("act-vs-point")
+    assert len(grid.datasets) == 1 and all(c.dataset == grid.datasets[0] for c in grid.cells)
+    dataset = grid.datasets[0]
+    assert dataset.action_encoding == "onehot" and dataset.key.endswith("_onehot")
+    assert (dataset.task, dataset.demos, dataset.view, dataset.noise) == ("MR-T1-v0", 200, "ego", 0.1)
+    none, point, act = grid.cells
+    assert act.id == "MR-T1-v0_n200_dart0.1_ego64_act_s0"
+    assert point.overrides == {"point_warmup_steps": 1000, "target_update_period": 500}
+    assert act.overrides == {"chunk_size": 8, "n_action_steps": 8}  # [train]'s point_bc fields left out
+    assert (act.train.checkpoint, act.eval.validation_episodes) == ("best-val", 100)
+    # A grid of point_bc alone keeps its id datasets and their keys.
+    assert load("cpu-small").datasets[0].action_encoding == "id"
+    assert load("cpu-small").datasets[0].key == "MR-T1-v0_n200_dart0.1_ego64_seed100000"
+
+
+def test_a_train_override_reaches_every_policy_that_has_the_field(tmp_path):
+    path = write_grid(
+        tmp_path / "lr.toml",
+        GOOD.replace("seeds = [0]", 'policies = ["act"]\nseeds = [0]')
+        + "overrides = { optimizer_lr = 3e-4 }\n",
+    )
+    assert [c.overrides for c in load(path).cells] == [{"optimizer_lr": 3e-4}] * 3
+    only_act = write_grid(tmp_path / "act.toml", 'tasks = ["MR-T1-v0"]\npolicies = ["act"]\nseeds = [0]\n')
+    assert [c.id for c in load(only_act).cells] == ["MR-T1-v0_n100_dart0.1_allo64_act_s0"]
+
+
+def test_the_catalog_reads_act_without_importing_it():
+    from dataclasses import MISSING
+
+    from lerobot.policies.act.configuration_act import ACTConfig
+
+    own = {f.name: f for f in fields(ACTConfig)}
+    assert set(catalog.policy_fields("act")) <= set(own)
+    assert {"chunk_size", "n_action_steps", "dim_model", "n_obs_steps"} <= set(catalog.policy_fields("act"))
+    for name, value in catalog.policy_defaults("act").items():
+        assert own[name].default is not MISSING and own[name].default == value, name
 
 
 def test_tasks_are_the_registered_gym_ids():

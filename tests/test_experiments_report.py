@@ -92,3 +92,17 @@ def test_validation_scores_are_reported_per_step_and_views_get_their_own_rows(tm
     table = (tmp_path / "table.md").read_text()
     assert "| MR-T1-v0 (allo) | 50 | 0.10" in table and "| MR-T1-v0 (ego) | 50 | 0.70" in table
     assert "| MR-T1-v0 | 50 | ego | none | 0,1 | 0.40 | 10: 0.20, 20: 0.40 |" in table
+
+
+def test_lerobot_policies_get_their_own_column(tmp_path):
+    rows = [row(cell="none"), row(cell="point", regularizer="point", label="point", mean_score=0.5)]
+    act = {"policy": "act", "regularizer": None, "train_acc": None}
+    rows += [row(cell="act", label="act", mean_score=0.25, **act)]
+    rows += [row(cell="act8", label="act-chunk_size=8", mean_score=0.75, **act)]
+    write(tmp_path, rows)
+    write_report(tmp_path)
+    table = (tmp_path / "table.md").read_text()
+    assert "| task | demos | Vanilla | POINT | ACT | ACT (act-chunk_size=8) |" in table
+    assert "| 0.25 [0.18, 0.34] | 0.75 [0.66, 0.82] |" in table  # no paper number beside ACT's
+    assert "| MR-T1-v0 | 50 | allo | ACT | test | 0 | 100 | 0.00 | 0.25 | 0.00 | - | - |" in table
+    assert (tmp_path / "table.png").is_file()

@@ -1,6 +1,7 @@
 """`run` end to end through the real commands: a tiny grid in the fast suite (a failed cell is named with
 its log, a finished cell is never rerun, a finished folder does nothing); the shipped smoke grid on the
-local backend and on a local Ray with 2 CPUs, and a run killed during training that resumes (slow)."""
+local backend and on a local Ray with 2 CPUs, a run killed during training that resumes, and LeRobot's
+ACT beside point_bc on one one-hot dataset (slow)."""
 
 import json
 import os
@@ -123,3 +124,38 @@ def test_a_run_killed_during_training_resumes_from_its_last_checkpoint(tmp_path)
     assert "cut off before; resumed" in (cell / "commands.sh").read_text()
     assert {r["setting"] for r in rows(out)} == {"test", "training"}
     assert rows(out)[0]["checkpoint_step"] == 400
+
+
+@pytest.mark.slow
+def test_act_beside_point_bc_end_to_end(tmp_path):
+    out = tmp_path / "out"
+    act = (
+        '{ name = "act", label = "act", overrides = { chunk_size = 8, n_action_steps = 8, dim_model = 64 } }'
+    )
+    tiny = TINY.replace(', { name = "dropout", overrides = { dropout_p = 1.5 } }]', f"]\npolicies = [{act}]")
+    grid = write_grid(
+        tmp_path / "act.toml", tiny.replace("demos = 3", "demos = 4").replace("steps = 4", "steps = 2")
+    )
+    done = experiments("run", grid, "--out", out, "--parallel", "2")
+    assert done.returncode == 0, done.stdout + done.stderr[-3000:]
+    lines = rows(out)
+    assert {(r["policy"], r["regularizer"], r["setting"]) for r in lines} == {
+        (policy, reg, s)
+        for policy, reg in (("point_bc", "none"), ("act", None))
+        for s in ("test", "training")
+    }
+    act_line = next(r for r in lines if r["policy"] == "act")
+    assert act_line["train_acc"] is None and act_line["disc_acc"] is None and act_line["checkpoint_step"] == 2
+    assert [p.name for p in (out / "data").iterdir() if p.is_dir()] == [
+        "MR-T1-v0_n4_dart0.1_allo64_seed100000_onehot"
+    ]
+    act_script = (out / "cells" / act_line["cell"] / "commands.sh").read_text()
+    assert "--policy.type=act" in act_script and "--env.action_encoding=onehot" in act_script
+    assert "--action-encoding onehot" in act_script
+    none_script = (out / "cells" / "MR-T1-v0_n4_dart0.1_allo64_none_s0" / "commands.sh").read_text()
+    assert "--env.action_encoding" not in none_script and "--policy.type=point_bc" in none_script
+    again = experiments("run", grid, "--out", out)
+    assert "all 2 cells of grid 'tiny' are done" in again.stdout and again.returncode == 0
+    report = experiments("report", out)
+    assert report.returncode == 0, report.stderr
+    assert "| task | demos | Vanilla | ACT |" in (out / "table.md").read_text()

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from point_lerobot import seeds
 from point_lerobot.envs.episode_log import read_episode_log
-from point_lerobot.experiments import commands, results
+from point_lerobot.experiments import catalog, commands, results
 from point_lerobot.experiments.grid import Cell, Dataset, EvalSetting
 
 SETPRIV = shutil.which("setpriv")
@@ -255,7 +255,8 @@ class CellRun:
             "grid": c.grid,
             "cell": c.id,
             "task": d.task,
-            "regularizer": c.regularizer.name,
+            "policy": c.policy,
+            "regularizer": c.regularizer.name if c.policy == catalog.POINT_BC else None,
             "label": c.regularizer.tag,
             "overrides": c.overrides,
             "seed": c.seed,

@@ -1,6 +1,10 @@
 """Grid files: load a TOML grid, check every field (one line naming the field, before anything runs) and
 expand it into cells with stable ids. A cell is one (task, demos, noise, view, image size, regularizer
-with its overrides, training seed); a dataset is shared by every cell with the same data settings."""
+with its overrides, training seed); a dataset is shared by every cell with the same data settings.
+
+Besides point_bc's regularizers a grid may list LeRobot's own policies (`policies = ["act"]`), each a cell
+of its own on the same datasets; such a grid records its datasets with one-hot actions, which ACT needs
+and point_bc reads too, so every cell trains on the same demonstrations."""
 
 import difflib
 import itertools
@@ -18,7 +22,7 @@ TASK_SEED_STRIDE = 1_000_000
 CHECKPOINTS = ("last", "best-val")
 DEVICES = ("auto", "cpu", "cuda")
 
-TOP = ("name", "description", "tasks", "regularizers", "seeds", "data", "train", "eval")
+TOP = ("name", "description", "tasks", "regularizers", "policies", "seeds", "data", "train", "eval")
 DATA = ("demos", "noise", "view", "image_size", "seed")
 TRAIN = ("steps", "batch_size", "log_freq", "save_freq", "amp", "device", "checkpoint", "overrides")
 EVAL = ("episodes", "batch_size", "distractors", "training_layouts", "validation_episodes")
@@ -40,17 +44,24 @@ class Dataset:
     image_size: int
     seed: int
     """First layout seed (`--seed`); the dataset's layouts lie in [seed, seed + 1000 * demos)."""
+    action_encoding: str = "id"
+    """`collect.scripted --action-encoding`: `onehot` in a grid with LeRobot's own policies."""
 
     @property
     def key(self) -> str:
-        return f"{self.task}_n{self.demos}_dart{self.noise:g}_{self.view}{self.image_size}_seed{self.seed}"
+        key = f"{self.task}_n{self.demos}_dart{self.noise:g}_{self.view}{self.image_size}_seed{self.seed}"
+        return key + ("" if self.action_encoding == "id" else f"_{self.action_encoding}")
 
 
 @dataclass(frozen=True)
 class Regularizer:
+    """What one cell trains: point_bc with the regularizer `name`, or (`policy` other than point_bc) that
+    LeRobot policy itself, `name` then being its type too."""
+
     name: str
     overrides: tuple[tuple[str, Any], ...] = ()
     label: str = ""
+    policy: str = catalog.POINT_BC
 
     @property
     def tag(self) -> str:
@@ -71,7 +82,7 @@ class TrainSettings:
     device: str = "auto"
     checkpoint: str = "last"
     overrides: tuple[tuple[str, Any], ...] = ()
-    """Policy fields set in every cell (a regularizer's own overrides win)."""
+    """Policy fields set in every cell whose policy has the field (a regularizer's own overrides win)."""
 
 
 @dataclass(frozen=True)
@@ -117,8 +128,14 @@ class Cell:
         return catalog.tasks()[self.dataset.task]
 
     @property
+    def policy(self) -> str:
+        return self.regularizer.policy
+
+    @property
     def overrides(self) -> dict[str, Any]:
-        return dict(self.train.overrides) | dict(self.regularizer.overrides)
+        fields = catalog.policy_fields(self.policy)
+        shared = {k: v for k, v in self.train.overrides if k in fields}
+        return shared | dict(self.regularizer.overrides)
 
 
 @dataclass(frozen=True)
@@ -135,6 +152,8 @@ class Grid:
 
 def flag_value(value: Any) -> str:
     """A TOML value as LeRobot's draccus command line reads it."""
+    if value is None:
+        return "null"
     if isinstance(value, bool):
         return str(value).lower()
     if isinstance(value, list):
@@ -235,12 +254,18 @@ def load(grid: str | Path) -> Grid:
     if any(s < 0 for s in training_seeds):
         top.fail("seeds", f"must be integers >= 0; got {training_seeds!r}")
 
-    train_table = _Checker(path, "train", raw.get("train", {}), TRAIN)
-    train = _train_settings(train_table)
-    regs = _regularizers(path, raw.get("regularizers", []), train)
+    point_bc = _entries(path, "regularizers", raw.get("regularizers", []))
+    others = _entries(path, "policies", raw.get("policies", []))
+    if not point_bc and not others:
+        top.fail("regularizers", "the grid names no cells: list point_bc's regularizers or `policies`")
+    owners = ([catalog.POINT_BC] if point_bc else []) + list(dict.fromkeys(r.policy for _, r in others))
+    train = _train_settings(_Checker(path, "train", raw.get("train", {}), TRAIN), owners)
+    for i, reg in others:
+        _check_config(path, i, reg, train)
+    regs = [r for _, r in point_bc + others]
     eval_settings = _eval_settings(_Checker(path, "eval", raw.get("eval", {}), EVAL))
     data = _Checker(path, "data", raw.get("data", {}), DATA)
-    datasets = _datasets(data, task_names, known_tasks)
+    datasets = _datasets(data, task_names, known_tasks, "onehot" if others else "id")
 
     cells = []
     for dataset, reg, seed in itertools.product(datasets, regs, training_seeds):
@@ -253,7 +278,7 @@ def load(grid: str | Path) -> Grid:
     return Grid(name, path, description, tuple(cells))
 
 
-def _train_settings(t: _Checker) -> TrainSettings:
+def _train_settings(t: _Checker, owners: list[str]) -> TrainSettings:
     steps = t.number("steps", TrainSettings.steps, 1)
     checkpoint = t.get("checkpoint", "last", str)
     if checkpoint not in CHECKPOINTS:
@@ -272,51 +297,75 @@ def _train_settings(t: _Checker) -> TrainSettings:
         amp=t.get("amp", True, bool),
         device=device,
         checkpoint=checkpoint,
-        overrides=_overrides(t, t.table.get("overrides", {}), "overrides"),
+        overrides=_overrides(t, t.table.get("overrides", {}), "overrides", owners),
     )
 
 
-def _overrides(t: _Checker, table: Any, key: str) -> tuple[tuple[str, Any], ...]:
+def _overrides(t: _Checker, table: Any, key: str, owners: list[str]) -> tuple[tuple[str, Any], ...]:
+    """Checks policy fields: each must be a field of one of `owners` (the policies it applies to) and fit
+    the type of every owner that has it."""
+    names = " or ".join(owners)
     if not isinstance(table, dict):
-        t.fail(key, f"must be a table of point_bc fields; got {table!r}")
-    fields = catalog.policy_fields()
+        t.fail(key, f"must be a table of {names} fields; got {table!r}")
+    fields = [catalog.policy_fields(owner) for owner in owners]
     for name, value in table.items():
         if name in catalog.ENGINE_FIELDS:
             t.fail(f"{key}.{name}", "is set by the engine (see the grid's regularizers, device and amp)")
-        if name not in fields:
-            close = difflib.get_close_matches(name, list(fields), n=1)
+        if not any(name in f for f in fields):
+            close = difflib.get_close_matches(name, sorted({n for f in fields for n in f}), n=1)
             hint = f"; did you mean {close[0]!r}?" if close else ""
-            t.fail(f"{key}.{name}", f"unknown point_bc field{hint}")
-        if not catalog.value_fits(fields[name], value):
-            t.fail(f"{key}.{name}", f"must be of type {fields[name]}; got {value!r}")
+            t.fail(f"{key}.{name}", f"unknown {names} field{hint}")
+        for f in fields:
+            if name in f and not catalog.value_fits(f[name], value):
+                t.fail(f"{key}.{name}", f"must be of type {f[name]}; got {value!r}")
     return tuple(sorted(table.items()))
 
 
-def _regularizers(path: Path, entries: Any, train: TrainSettings) -> list[Regularizer]:
-    known = catalog.regularizers()
-    top = _Checker(path, "", {}, ())
-    if not isinstance(entries, list) or not entries:
-        top.fail("regularizers", f"must be a non-empty list of names or tables; got {entries!r}")
+def _entries(path: Path, key: str, entries: Any) -> list[tuple[int, Regularizer]]:
+    """`regularizers` (point_bc's) or `policies` (LeRobot's own): names or tables of name, label,
+    overrides and sweep; -> (entry index, cell kind) for each point of each entry's sweep."""
+    point_bc = key == "regularizers"
+    known = catalog.regularizers() if point_bc else tuple(catalog.POLICIES)
+    what = "regularizer" if point_bc else "policy"
+    if not isinstance(entries, list):
+        _Checker(path, "", {}, ()).fail(key, f"must be a list of names or tables; got {entries!r}")
     found = []
     for i, entry in enumerate(entries):
         entry = {"name": entry} if isinstance(entry, str) else entry
-        t = _Checker(path, f"regularizers[{i}]", entry, REGULARIZER)
-        name = t.get("name", None, str, "a regularizer name")
+        t = _Checker(path, f"{key}[{i}]", entry, REGULARIZER)
+        name = t.get("name", None, str, f"a {what} name")
         if name not in known:
             close = difflib.get_close_matches(name, known, n=1)
             hint = f"; did you mean {close[0]!r}?" if close else ""
-            t.fail("name", f"unknown regularizer {name!r}{hint} (known: {', '.join(known)})")
+            also = "" if point_bc else "; point_bc's cells are its `regularizers`"
+            t.fail("name", f"unknown {what} {name!r}{hint} (known: {', '.join(known)}{also})")
+        policy = catalog.POINT_BC if point_bc else name
         label = t.get("label", "", str)
-        fixed = dict(_overrides(t, entry.get("overrides", {}), "overrides"))
+        fixed = dict(_overrides(t, entry.get("overrides", {}), "overrides", [policy]))
         sweep = entry.get("sweep", {})
         if not isinstance(sweep, dict) or not all(isinstance(v, list) and v for v in sweep.values()):
             t.fail("sweep", f"must be a table of field = [values]; got {sweep!r}")
         names = sorted(sweep)
         for values in itertools.product(*(sweep[n] for n in names)):
-            point = dict(_overrides(t, dict(zip(names, values, strict=True)), "sweep"))
+            point = dict(_overrides(t, dict(zip(names, values, strict=True)), "sweep", [policy]))
             tag = label and "-".join([label, *(f"{k}={flag_value(v)}" for k, v in point.items())])
-            found.append(Regularizer(name, tuple(sorted((fixed | point).items())), tag))
+            found.append((i, Regularizer(name, tuple(sorted((fixed | point).items())), tag, policy)))
     return found
+
+
+def _check_config(path: Path, i: int, reg: Regularizer, train: TrainSettings) -> None:
+    """The rules a LeRobot policy's config enforces, on what its cell will pass (the [train] overrides it
+    has the fields of, then its own)."""
+    fields = catalog.policy_fields(reg.policy)
+    values = {k: v for k, v in train.overrides if k in fields} | dict(reg.overrides)
+    problem = catalog.config_problem(reg.policy, values)
+    if problem is None:
+        return
+    name, rule = problem
+    if name in dict(reg.overrides) or name not in dict(train.overrides):
+        _Checker(path, f"policies[{i}]", {}, ()).fail(f"overrides.{name}", rule)
+    hint = "; a [train] override applies to every policy with the field: set it per regularizer instead"
+    _Checker(path, "train", {}, ()).fail(f"overrides.{name}", rule + hint)
 
 
 def _eval_settings(t: _Checker) -> EvalSettings:
@@ -335,7 +384,7 @@ def _eval_settings(t: _Checker) -> EvalSettings:
     return settings
 
 
-def _datasets(t: _Checker, task_names: list[str], known: dict) -> list[Dataset]:
+def _datasets(t: _Checker, task_names: list[str], known: dict, action_encoding: str) -> list[Dataset]:
     demos_value = t.table.get("demos", [100])
     if isinstance(demos_value, dict):
         for task in demos_value:
@@ -369,7 +418,7 @@ def _datasets(t: _Checker, task_names: list[str], known: dict) -> list[Dataset]:
         except ValueError as e:
             t.fail("seed", str(e))
     return [
-        Dataset(task, n, float(noise), view, size, first + k * TASK_SEED_STRIDE)
+        Dataset(task, n, float(noise), view, size, first + k * TASK_SEED_STRIDE, action_encoding)
         for k, task in enumerate(task_names)
         for n in demos[task]
         for noise in noises

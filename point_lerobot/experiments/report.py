@@ -8,6 +8,7 @@ from datetime import datetime
 from pathlib import Path
 
 from point_lerobot.experiments import results
+from point_lerobot.experiments.catalog import POINT_BC, POLICIES
 from point_lerobot.experiments.stats import Interval, t_interval, wilson
 
 PAPER_TABLE1 = {
@@ -40,17 +41,36 @@ class ReportError(ValueError):
 
 @dataclass
 class Group:
-    """The seeds of one (dataset, regularizer, evaluation setting)."""
+    """The seeds of one (dataset, regularizer or policy, evaluation setting)."""
 
     task: str
     demos: int
     view: str
     label: str
-    regularizer: str
+    regularizer: str | None
+    """point_bc's regularizer; None for LeRobot's own policies."""
     setting: str
     layouts: str
     n_distractors: int
     rows: list[dict]
+
+    @property
+    def policy(self) -> str:
+        """`point_bc`, or LeRobot's policy (`act`); lines written before the field existed are point_bc's."""
+        return self.rows[0].get("policy", POINT_BC)
+
+    @property
+    def method(self) -> str:
+        """What the columns are: point_bc's regularizer, or the policy (`act`)."""
+        return self.regularizer if self.policy == POINT_BC else self.policy
+
+    @property
+    def name(self) -> str:
+        """The label, or for LeRobot's own policies its title (`ACT`, `ACT (label)` when labelled)."""
+        if self.policy == POINT_BC:
+            return self.label
+        title = POLICIES[self.policy].title if self.policy in POLICIES else self.policy
+        return title if self.label == self.policy else f"{title} ({self.label})"
 
     @property
     def seeds(self) -> list[int]:
@@ -80,9 +100,10 @@ def groups(rows: list[dict]) -> list[Group]:
     ]
 
 
-def _label_order(labels: set[str], regularizer_of: dict[str, str]) -> list[str]:
-    rank = {name: i for i, name in enumerate(PAPER_ORDER)}
-    return sorted(labels, key=lambda lab: (rank.get(regularizer_of[lab], len(rank)), lab))
+def _label_order(labels: set[str], method_of: dict[str, str]) -> list[str]:
+    """The paper's order of regularizers, then LeRobot's policies in the catalog's order."""
+    rank = {name: i for i, name in enumerate((*PAPER_ORDER, *POLICIES))}
+    return sorted(labels, key=lambda lab: (rank.get(method_of[lab], len(rank)), lab))
 
 
 def _fmt(value: float | None, digits: int = 2) -> str:
@@ -109,8 +130,8 @@ def table_markdown(rows: list[dict], out: Path) -> str:
     default_distractors = {
         r["task"]: r["n_distractors"] for r in rows if r["setting"] in ("test", "training")
     }
-    regularizer_of = {g.label: g.regularizer for g in gs}
-    labels = _label_order({g.label for g in gs}, regularizer_of)
+    method_of = {g.label: g.method for g in gs}
+    labels = _label_order({g.label for g in gs}, method_of)
     n_cells = len({r["cell"] for r in rows})
     lines = [
         f"# Grid '{grid}': results",
@@ -140,7 +161,7 @@ def table_markdown(rows: list[dict], out: Path) -> str:
             "",
             title,
             "",
-            "| task | demos | " + " | ".join(_column(c, regularizer_of) for c in cols) + " |",
+            "| task | demos | " + " | ".join(_column(c, method_of) for c in cols) + " |",
         ]
         lines.append("|---|---|" + "---|" * len(cols))
         for task, demos, view in dict.fromkeys((g.task, g.demos, g.view) for g in sub):
@@ -158,12 +179,12 @@ def table_markdown(rows: list[dict], out: Path) -> str:
     lines += validation_markdown(gs)
     lines += ["", "## Every group", ""]
     lines.append(
-        "| task | demos | view | regularizer | setting | seeds | episodes | success | mean score | progress "
-        "| train acc. | D acc. | checkpoint steps | train s | eval s | device |"
+        "| task | demos | view | regularizer or policy | setting | seeds | episodes | success | mean score "
+        "| progress | train acc. | D acc. | checkpoint steps | train s | eval s | device |"
     )
     lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for g in gs:
-        fields = [g.task, g.demos, g.view, g.label, g.setting, ",".join(map(str, g.seeds))]
+        fields = [g.task, g.demos, g.view, g.name, g.setting, ",".join(map(str, g.seeds))]
         fields += [sum(r["n_episodes"] for r in g.rows), _fmt(g.mean("success")), _fmt(g.mean(METRIC))]
         fields += [_fmt(g.mean("mean_progress")), _fmt(g.mean("train_acc"), 3), _fmt(g.mean("disc_acc"), 3)]
         fields += [",".join(str(r["checkpoint_step"]) for r in g.rows), _fmt(g.mean("train_s"), 0)]
@@ -186,7 +207,7 @@ def validation_markdown(gs: list[Group]) -> list[str]:
         "Mean score on the validation layouts (never the test layouts), mean over seeds, at each saved "
         "checkpoint; *chosen* is the checkpoint each seed kept.",
         "",
-        "| task | demos | view | regularizer | seeds | chosen | by step |",
+        "| task | demos | view | regularizer or policy | seeds | chosen | by step |",
         "|---|---|---|---|---|---|---|",
     ]
     for g in chosen:
@@ -197,13 +218,15 @@ def validation_markdown(gs: list[Group]) -> list[str]:
         kept = sum(r["validation"][str(r["checkpoint_step"])]["mean_score"] for r in g.rows) / len(g.rows)
         curve = ", ".join(f"{step}: {v:.2f}" for step, v in zip(steps, by_step, strict=True))
         seeds = ",".join(map(str, g.seeds))
-        lines.append(f"| {g.task} | {g.demos} | {g.view} | {g.label} | {seeds} | {kept:.2f} | {curve} |")
+        lines.append(f"| {g.task} | {g.demos} | {g.view} | {g.name} | {seeds} | {kept:.2f} | {curve} |")
     return lines
 
 
-def _column(label: str, regularizer_of: dict[str, str]) -> str:
-    name = PAPER_NAMES.get(regularizer_of[label], label)
-    return name if label == regularizer_of[label] else f"{name} ({label})"
+def _column(label: str, method_of: dict[str, str]) -> str:
+    """`POINT`, `POINT (label)`, `ACT`: the paper's name of a regularizer, or a policy's title."""
+    method = method_of[label]
+    name = POLICIES[method].title if method in POLICIES else PAPER_NAMES.get(method, label)
+    return name if label == method else f"{name} ({label})"
 
 
 def _error_bar(g: Group) -> tuple[float, float, float]:
@@ -220,8 +243,8 @@ def bar_chart(rows: list[dict], path: Path, setting: str) -> Path:
     import matplotlib.pyplot as plt
 
     gs = [g for g in groups(rows) if g.setting == setting]
-    regularizer_of = {g.label: g.regularizer for g in gs}
-    labels = _label_order({g.label for g in gs}, regularizer_of)
+    method_of = {g.label: g.method for g in gs}
+    labels = _label_order({g.label for g in gs}, method_of)
     rows_ = list(dict.fromkeys((g.task, g.demos) for g in gs))
     width = 0.8 / len(labels)
     fig, ax = plt.subplots(figsize=(max(6.0, 1.2 * len(rows_) * len(labels) * 0.5 + 2), 4.2))
@@ -237,7 +260,7 @@ def bar_chart(rows: list[dict], path: Path, setting: str) -> Path:
             errors[0].append(low)
             errors[1].append(high)
             papers.append(PAPER_TABLE1.get(task, {}).get(found[0].regularizer))
-        ax.bar(xs, means, width, yerr=errors, capsize=3, label=_column(lab, regularizer_of))
+        ax.bar(xs, means, width, yerr=errors, capsize=3, label=_column(lab, method_of))
         paper_x = [x for x, p in zip(xs, papers, strict=True) if p is not None]
         if paper_x and setting == "test":
             ax.scatter(
@@ -298,7 +321,7 @@ def write_report(out: Path) -> list[Path]:
     if len({g.n_distractors for g in distractor_groups}) > 1:
         points: dict[str, list] = defaultdict(list)
         for g in distractor_groups:
-            points[f"{g.label} ({g.task})"].append((g.n_distractors, g))
+            points[f"{g.name} ({g.task})"].append((g.n_distractors, g))
         written.append(line_figure(points, out / "distractors.png", "distractors at evaluation",
                                    "trained with the task's distractors (Figure 5)"))  # fmt: skip
     test_groups = [g for g in gs if g.setting == main_setting]
@@ -306,7 +329,7 @@ def write_report(out: Path) -> list[Path]:
         most = {t: max(g.demos for g in test_groups if g.task == t) for t in {g.task for g in test_groups}}
         points = defaultdict(list)
         for g in test_groups:
-            points[f"{g.label} ({g.task})"].append((100 * g.demos / most[g.task], g))
+            points[f"{g.name} ({g.task})"].append((100 * g.demos / most[g.task], g))
         written.append(line_figure(points, out / "data_size.png", "% of the demonstrations",
                                    "data size (Figure 6)"))  # fmt: skip
     return written
