@@ -49,6 +49,7 @@ def make_policy(regularizer: str, image_size: int, **overrides) -> PointBCPolicy
         device="cpu",
         regularizer=regularizer,
         point_warmup_steps=0,
+        n_actions=18,
         **overrides,
         input_features={OBS_IMAGE: PolicyFeature(FeatureType.VISUAL, (3, image_size, image_size))},
         output_features={ACTION: PolicyFeature(FeatureType.ACTION, (1,))},

@@ -54,6 +54,7 @@ def tiny_config(regularizer: str = "point", n_obs_steps: int = 1) -> PointBCConf
         regularizer=regularizer,
         n_obs_steps=n_obs_steps,
         point_warmup_steps=0,
+        n_actions=18,
         frame_cache=False,
     )
 

@@ -39,6 +39,7 @@ def make_model(size: int = 64, seed: int = 0):
     torch.manual_seed(seed)
     config = PointBCConfig(
         device="cpu",
+        n_actions=18,
         input_features={OBS_IMAGE: PolicyFeature(FeatureType.VISUAL, (3, size, size))},
         output_features={ACTION: PolicyFeature(FeatureType.ACTION, (1,))},
     )
