@@ -85,6 +85,7 @@ class RayBackend:
         if gpus_per_cell is None:
             gpus_per_cell = 0.0 if device == "cpu" or (device == "auto" and not gpus) else 1.0
         where = f"Ray at {address}" if address else "a local Ray"
+        self.parallel = parallel
         self.resources = Resources(
             cpus_per_cell or max(1, total // parallel),
             gpus_per_cell,

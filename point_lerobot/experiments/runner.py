@@ -123,12 +123,16 @@ def _run(grid: Grid, out: Path, pool, pending: list) -> int:
     runnable = [c for c in pending if c.dataset not in broken]
     failures += [f"cell {c.id}: its dataset failed" for c in pending if c.dataset in broken]
     bar = tqdm(total=len(runnable), unit="cell", desc=f"grid {grid.name}", file=sys.stderr, disable=None)
-    cells_started = time.perf_counter()
+    durations: list[float] = []
     try:
         jobs = [(c, run_cell, (out, c, r.cpus_per_cell)) for c in runnable]
         for finished, (cell, outcome, error) in enumerate(pool.map(jobs), start=1):
             bar.update(1)
-            left = (time.perf_counter() - cells_started) / finished * (len(runnable) - finished)
+            if not error:
+                durations.append(outcome[1])
+            # cells run `parallel` at a time: the mean cell time over that, for the cells still to finish
+            mean = sum(durations) / len(durations) if durations else 0.0
+            left = mean * (len(runnable) - finished) / min(pool.parallel, max(1, len(runnable) - finished))
             progress = f"({finished}/{len(runnable)} cells, about {left / 60:.1f} min left)"
             if error:
                 failures.append(_describe(error, f"cell {cell.id}"))
