@@ -15,6 +15,7 @@ from point_lerobot import seeds
 from point_lerobot.envs.episode_log import read_episode_log
 from point_lerobot.experiments import catalog, commands, results
 from point_lerobot.experiments.grid import Cell, Dataset, EvalSetting
+from point_lerobot.train_flags import fast_train_flags
 
 SETPRIV = shutil.which("setpriv")
 """util-linux: commands get SIGTERM when the process that started them dies (a killed driver leaves no
@@ -267,7 +268,8 @@ class CellRun:
             "image_size": d.image_size,
             "steps": c.train.steps,
             "batch_size": c.train.batch_size,
-            "amp": c.train.amp,
+            # what ran: the grid's `amp` asks for bf16 only where this machine runs it natively
+            "amp": c.train.amp and "--policy.use_amp=true" in fast_train_flags(device),
             "setting": setting.name,
             "layouts": setting.layouts,
             "n_distractors": c.task.n_distractors if setting.n_distractors is None else setting.n_distractors,
