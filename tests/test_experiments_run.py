@@ -111,7 +111,8 @@ def test_a_run_killed_during_training_resumes_from_its_last_checkpoint(tmp_path)
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     cell = out / "cells" / "MR-T1-v0_n3_dart0.1_allo64_none_s0"
     deadline = time.time() + 1200  # a hang guard, generous for a loaded machine, not a speed test
-    while not (cell / "train" / "checkpoints" / "000020").is_dir():
+    # what the engine resumes from: LeRobot points `last` at a checkpoint once it is whole
+    while not (cell / "train" / "checkpoints" / "last" / "pretrained_model" / "train_config.json").is_file():
         assert time.time() < deadline and proc.poll() is None
         time.sleep(0.2)
     proc.send_signal(signal.SIGKILL)  # the driver dies at once; its lerobot-train gets SIGTERM
