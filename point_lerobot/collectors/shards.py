@@ -6,8 +6,7 @@ import json
 import shutil
 from pathlib import Path
 
-import pyarrow.parquet as pq
-
+from point_lerobot.data.integrity import check_dataset_files, read_info
 from point_lerobot.data.quiet import silence_libraries
 
 
@@ -31,17 +30,10 @@ def shard_size(shard: Path) -> tuple[int, int]:
 
 
 def is_complete(shard: Path) -> bool:
-    """LeRobot finalized it: it holds episodes and every parquet file has its footer (a worker killed with
-    kill -9 leaves files without one)."""
-    try:
-        if shard_size(shard)[0] < 1:
-            return False
-        files = [*(shard / "data").rglob("*.parquet"), *(shard / "meta" / "episodes").rglob("*.parquet")]
-        for f in files:
-            pq.read_metadata(f)
-        return bool(files)
-    except (OSError, ValueError, KeyError):  # missing or truncated files, unreadable JSON
-        return False
+    """LeRobot finalized it: it holds episodes and storage's file check finds nothing missing or
+    unfinished (a worker killed with kill -9 leaves parquet files without their footer)."""
+    info = read_info(shard)
+    return bool(info) and int(info.get("total_episodes", 0)) >= 1 and not check_dataset_files(shard)
 
 
 def merge_shards(shards: list[Path], root: Path, repo_id: str) -> list[Path]:
