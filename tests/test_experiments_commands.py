@@ -9,7 +9,7 @@ from experiments_helpers import write_grid
 from point_lerobot import seeds
 from point_lerobot.experiments import commands
 from point_lerobot.experiments.grid import EvalSetting, load
-from point_lerobot.experiments.results import training_accuracies
+from point_lerobot.experiments.results import disc_acc_curve, training_accuracies
 from point_lerobot.train_flags import fast_train_flags
 
 LOG = """\
@@ -30,6 +30,15 @@ def test_training_accuracies_average_the_last_log_lines():
     assert acc == 0.6  # (0.4 + 0.6 + 0.8) / 3: the last three lines, disc_acc not mistaken for acc
     assert disc == 0.6027  # (0.508 + 0.6 + 0.7) / 3
     assert training_accuracies(LOG.replace("disc_acc", "x")) == (0.6, None)
+
+
+def test_disc_acc_curve_reads_the_exact_step_from_lerobots_progress_bar():
+    bar = "Training:  28%|##8       | {step}/4000 [16:33<44:21,  1.09step/s]"
+    line = "INFO 2026-12-16 02:45:31 ot_train.py:641 step:1K smpl:70K loss:-0.065 acc:0.768 disc_acc:{acc}\n"
+    steps = [(1100, 0.56), (1200, 0.58), (1100, 0.6)]
+    log = "".join(bar.format(step=s) + line.format(acc=a) for s, a in steps)
+    assert disc_acc_curve(log) == [[1100, 0.6], [1200, 0.58]]  # resumed: the later value of step 1100
+    assert disc_acc_curve(LOG) is None  # no progress bar, no step to put it at
 
 
 def test_train_command_has_the_grid_settings_and_no_in_training_eval(tmp_path):

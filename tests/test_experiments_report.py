@@ -70,6 +70,16 @@ def test_distractor_and_data_size_figures(tmp_path):
     assert names == ["table.md", "table.png", "distractors.png", "data_size.png"]
 
 
+def test_discriminator_curves_are_drawn_for_the_cells_that_have_them(tmp_path):
+    curve = [[1100, 0.56], [1200, 0.6]]
+    rows = [row(cell="none"), row(cell="p0", regularizer="point", label="point", disc_acc_curve=curve)]
+    rows.append(row(cell="p0", setting="training", layouts="training", regularizer="point", label="point",
+                    disc_acc_curve=curve))  # fmt: skip
+    write(tmp_path, rows)
+    assert [p.name for p in write_report(tmp_path)][-1] == "disc_acc.png"
+    assert (tmp_path / "disc_acc.png").stat().st_size > 5_000
+
+
 def test_report_via_the_command_line(tmp_path):
     empty = experiments("report", tmp_path, timeout=120)
     assert empty.returncode == 2 and empty.stderr.startswith("error: ") and "no results yet" in empty.stderr

@@ -133,13 +133,16 @@ class CellRun:
         self.note(commands.collect_command(cell.dataset, self.root, self.threads))
         train_s = self.train(device)
         step, checkpoint = self.choose_checkpoint(device)
-        accuracy, disc_accuracy = results.training_accuracies((self.dir / "train.log").read_text())
+        train_log = (self.dir / "train.log").read_text()
+        accuracy, disc_accuracy = results.training_accuracies(train_log)
+        disc_curve = results.disc_acc_curve(train_log)
         validation = self.validation_curve()
         written = []
         for setting in todo:
             metrics, eval_s = self.evaluate(checkpoint, device, setting)
             row = self.row(setting, metrics, step, accuracy, disc_accuracy, train_s, eval_s, *devices)
             row["validation"] = validation  # what chose the checkpoint: the only scores a choice may read
+            row["disc_acc_curve"] = disc_curve
             results.append(self.out, row)
             written.append(row)
         return written

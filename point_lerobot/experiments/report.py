@@ -308,6 +308,37 @@ def line_figure(points: dict[str, list[tuple[float, Group]]], path: Path, xlabel
     return path
 
 
+def disc_curve_figure(rows: list[dict], path: Path) -> Path | None:
+    """D's accuracy over training, one line per cell that has it (POINT after its warm-up), against
+    chance: a regularizer that works drives D towards 0.5. None when no cell has a curve."""
+    curves = {r["cell"]: r for r in rows if r.get("disc_acc_curve")}
+    if not curves:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 3.8))
+    colours = {}
+    for _, r in sorted(curves.items()):
+        key = (r["task"], r["label"])
+        steps, accs = zip(*r["disc_acc_curve"], strict=True)
+        line = ax.plot(steps, accs, lw=1.2, color=colours.get(key),
+                       label=None if key in colours else f"{r['task']} {r['label']}")  # fmt: skip
+        colours.setdefault(key, line[0].get_color())
+    ax.axhline(0.5, color="black", ls="--", lw=0.8, label="chance")
+    ax.set_xlabel("training step")
+    ax.set_ylabel("discriminator accuracy")
+    ax.set_ylim(0.4, 1.0)
+    ax.set_title(f"{rows[0]['grid']}: D's accuracy during training (one line per seed)", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
 def write_report(out: Path) -> list[Path]:
     rows = results.read(out)
     if not rows:
@@ -332,4 +363,6 @@ def write_report(out: Path) -> list[Path]:
             points[f"{g.name} ({g.task})"].append((100 * g.demos / most[g.task], g))
         written.append(line_figure(points, out / "data_size.png", "% of the demonstrations",
                                    "data size (Figure 6)"))  # fmt: skip
+    if curve := disc_curve_figure(rows, out / "disc_acc.png"):
+        written.append(curve)
     return written

@@ -14,6 +14,9 @@ LAST_LOG_LINES = 3
 LOG_LINE = re.compile(r"\bstep:\S+ .*")
 ACC = re.compile(r"(?<![\w])acc:([-+0-9.eE]+)")
 DISC_ACC = re.compile(r"\bdisc_acc:([-+0-9.eE]+)")
+STEP_THEN_DISC_ACC = re.compile(r"(\d+)/\d+ \[[^\]\r\n]*\]INFO [^\r\n]*?\bdisc_acc:([-+0-9.eE]+)")
+"""LeRobot's progress bar (`1100/4000 [16:33<44:21, ...]`) right before a log line: the exact step, which
+the line itself rounds (`step:1K`)."""
 
 
 def append(out: Path, row: dict) -> None:
@@ -52,6 +55,13 @@ def training_accuracies(train_log: str) -> tuple[float | None, float | None]:
     accuracy exists only for POINT after its warm-up). None where no line carries it."""
     lines = LOG_LINE.findall(train_log)
     return _tail_mean(lines, ACC), _tail_mean(lines, DISC_ACC)
+
+
+def disc_acc_curve(train_log: str) -> list[list[float]] | None:
+    """[[step, D's accuracy], ...] from every log line that carries it, in step order; a step logged
+    twice (training resumed from a checkpoint) keeps its later value. None where no line carries it."""
+    curve = {int(step): float(acc) for step, acc in STEP_THEN_DISC_ACC.findall(train_log)}
+    return [[step, curve[step]] for step in sorted(curve)] or None
 
 
 def _tail_mean(lines: list[str], pattern: re.Pattern) -> float | None:
