@@ -22,6 +22,7 @@ from point_lerobot.analysis import figure4, mine, position_probe
 from point_lerobot.analysis.checkpoint import load_policy
 from point_lerobot.analysis.heatmaps import heatmap_grid
 from point_lerobot.analysis.rollouts import (
+    Frames,
     ObservationSpec,
     check_point_bc,
     collect_frames,
@@ -112,6 +113,20 @@ def test_positions_are_the_envs_true_state_with_every_object_named():
         select_positions(stacked, "wall")
 
 
+def test_the_egocentric_camera_sees_positions_in_the_robots_frame():
+    """A robot at (0.5, 0) facing -x (angle pi/2): the origin is 0.5 ahead, (0.5, 0.5) 0.5 to its right."""
+    positions = {"robot": np.array([[0.5, 0.0]] * 2), "target_0": np.array([[0.0, 0.0], [0.5, 0.5]])}
+    spec = ObservationSpec(SIZE, "ego", {OBS_IMAGE: None})
+    frames = Frames(
+        {}, positions, np.full(2, np.pi / 2), np.zeros(2), np.zeros(2), np.zeros(2), [0], 1.0, spec
+    )
+    seen = frames.camera_positions(OBS_IMAGE)
+    assert list(seen) == ["target_0"] and np.allclose(seen["target_0"], [[0.0, 0.5], [0.5, 0.0]])
+    allo = Frames({}, positions, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2), [0], 1.0,
+                  ObservationSpec(SIZE, "allo", {OBS_IMAGE: None}))  # fmt: skip
+    assert allo.camera_positions(OBS_IMAGE) is positions
+
+
 def test_observation_spec_follows_the_checkpoints_image_features():
     def config(*keys, size=64):
         return SimpleNamespace(
@@ -185,6 +200,10 @@ def test_position_probe_reports_r2_of_every_object(checkpoints, tmp_path, capsys
     assert result["frames"] == result["train_frames"] + result["test_frames"]
     assert 0.0 <= result["bc_accuracy"] <= 1.0 and result["seeds"][0] == VALIDATION.start
     assert result["image_size"] == SIZE and result["view"] == "allo"
+    assert result["frame_of"] == {OBS_IMAGE: "arena"} and result["r2_arena"] == {}
+    ego = run_json(position_probe.main, argv[:-2] + ["--view", "ego"], capsys)
+    assert ego["frame_of"] == {OBS_IMAGE: "robot"} and "robot" not in ego["r2"][OBS_IMAGE]
+    assert set(ego["r2_arena"][OBS_IMAGE]) == set(objects)
 
 
 @pytest.mark.parametrize("target", ["target", "robot", "goal", "distractor"])
@@ -213,6 +232,7 @@ def test_figure4_draws_both_models_on_the_same_frames(checkpoints, tmp_path, cap
         (["{ckpt}", "--task", "MR-T9-v0"], "unknown MatchRegion task"),
         (["{ckpt}", "--episodes", "1"], "`episodes` must be at least 2"),
         (["{ckpt}", "--object", "wall", "--episodes", "2"], "`object` must be one of"),
+        (["{ckpt}", "--object", "robot", "--view", "ego", "--episodes", "2"], "shows the robot at one spot"),
     ],
 )
 def test_bad_input_is_one_clear_line(checkpoints, capsys, argv, message):

@@ -47,6 +47,17 @@ def test_ridge_r2_of_pure_noise_is_near_zero_or_below():
     assert np.all(r2 < 0.01) and np.all(r2 > -0.1)
 
 
+def test_a_relu_that_rarely_fires_in_training_does_not_swamp_the_fit():
+    """Dead and nearly dead ReLUs are common in trained encoders: a unit silent on all but 2 training frames
+    and active on held-out ones must not turn the held-out predictions into noise."""
+    features, positions, mixing, episodes = linear_features(0)
+    train, _ = episode_split(episodes)
+    rare = np.where(train, 0.0, 50.0)
+    rare[np.flatnonzero(train)[:2]] = 1e-3
+    fit = ridge_r2(np.column_stack([features, rare, np.zeros(len(features))]), positions, episodes)
+    np.testing.assert_allclose(fit["r2"], theoretical_r2(mixing), atol=0.05)
+
+
 def test_ridge_with_no_penalty_is_least_squares():
     rng = np.random.default_rng(0)
     x, y = rng.standard_normal((200, 5)), rng.standard_normal((200, 2))

@@ -1,6 +1,7 @@
 """MINE (Belghazi et al. 2018, https://arxiv.org/abs/1801.04062): a lower bound, in bits, on the mutual
 information between an object's true position and a checkpoint's encoder feature, the paper's measure
 of how much position POINT removes (it reports 1.1-1.3 bits with POINT against 2.8-3.2 with dropout).
+The position is the one the camera shows: arena coordinates, or the robot's frame for the egocentric view.
 
     python -m point_lerobot.analysis.mine CHECKPOINT --task MR-T1D-v0 --object target [--camera KEY]
 
@@ -180,7 +181,9 @@ def main(argv: list[str] | None = None) -> None:
     camera = args.camera or next(iter(frames.features))
     if camera not in frames.features:
         raise ValueError(f"`camera` must be one of {list(frames.features)}. Got {camera!r}.")
-    positions = select_positions(frames.positions, args.object)
+    if args.object == "robot" and frames.camera_view(camera) == "ego":
+        raise ValueError("`object` robot: the egocentric camera shows the robot at one spot in every frame.")
+    positions = select_positions(frames.camera_positions(camera), args.object)
     estimate = estimate_mi(
         positions,
         frames.features[camera],
@@ -193,6 +196,7 @@ def main(argv: list[str] | None = None) -> None:
         progress=True,
     )
     result = {"checkpoint": str(args.checkpoint), "task": args.task, "object": args.object, "camera": camera}
+    result["frame_of"] = "robot" if frames.camera_view(camera) == "ego" else "arena"
     emit({**result, **frames.summary(), **estimate}, args.out)
 
 

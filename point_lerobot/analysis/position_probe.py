@@ -1,7 +1,9 @@
 """How much absolute position a checkpoint's features hold: a ridge regression from each camera's encoder
 feature to the true (x, y) of the robot, every target, every distractor and the goal, scored by held-out
 R^2. POINT aims to remove position from the features, so its R^2 should drop against vanilla BC while
-the BC accuracy (reported on the same frames) stays.
+the BC accuracy (reported on the same frames) stays. Positions are those the camera shows: arena
+coordinates for the fixed camera, the robot's frame for the egocentric one (which turns with the robot;
+its R^2 of arena positions is reported beside).
 
     python -m point_lerobot.analysis.position_probe CHECKPOINT --task MR-T1D-v0 [--episodes 100] [--out F]
 
@@ -27,12 +29,17 @@ from point_lerobot.analysis.rollouts import (
 ALPHAS = np.logspace(-2, 5, 15)
 """Ridge strengths tried, for standardised features (the penalty is alpha * ||w||^2)."""
 FOLDS = 5
+STD_FLOOR = 0.1
 
 
 def _standardise(train: np.ndarray, *others: np.ndarray) -> list[np.ndarray]:
+    """Per-feature z-scores, each feature's scale floored at STD_FLOOR of the typical live one: a ReLU
+    that fires on a handful of training frames would otherwise have a tiny scale, and its first firing on a
+    held-out frame a z-score in the thousands that swamps the fit."""
     mean, std = train.mean(axis=0), train.std(axis=0)
-    std = np.where(std > 1e-8, std, 1.0)  # constant features (dead ReLUs) carry nothing
-    return [(a - mean) / std for a in (train, *others)]
+    live = std[std > 1e-8]
+    floor = STD_FLOOR * float(np.median(live)) if live.size else 1.0
+    return [(a - mean) / np.maximum(std, floor) for a in (train, *others)]
 
 
 def ridge_predictions(
@@ -103,25 +110,40 @@ def _finite_or_none(value: float) -> float | None:
     return float(value) if np.isfinite(value) else None
 
 
-def position_probe(frames: Frames, test_fraction: float = 0.2, seed: int = 0) -> dict[str, Any]:
-    """-> {"frames", "bc_accuracy", ..., "r2": {camera: {object: {"x", "y", "mean", "alpha"}}}}."""
-    names = list(frames.positions)
-    targets = np.concatenate([frames.positions[n] for n in names], axis=1)  # (N, 2 * objects)
-    result: dict[str, Any] = frames.summary()
-    result["r2"] = {}
-    for camera, features in frames.features.items():
-        fit = ridge_r2(features, targets, frames.episodes, test_fraction, seed)
-        result["train_frames"], result["test_frames"] = fit["train_frames"], fit["test_frames"]
-        r2 = [_finite_or_none(v) for v in fit["r2"]]
-        result["r2"][camera] = {
-            name: {
-                "x": r2[2 * i],
-                "y": r2[2 * i + 1],
-                "mean": _finite_or_none(np.mean(fit["r2"][2 * i : 2 * i + 2])),
-                "alpha": [float(a) for a in fit["alpha"][2 * i : 2 * i + 2]],
-            }
-            for i, name in enumerate(names)
+def _object_r2(features: np.ndarray, positions: dict[str, np.ndarray], frames: Frames, test_fraction: float,
+               seed: int) -> tuple[dict[str, dict], dict]:  # fmt: skip
+    names = list(positions)
+    targets = np.concatenate([positions[n] for n in names], axis=1)  # (N, 2 * objects)
+    fit = ridge_r2(features, targets, frames.episodes, test_fraction, seed)
+    r2 = [_finite_or_none(v) for v in fit["r2"]]
+    objects = {
+        name: {
+            "x": r2[2 * i],
+            "y": r2[2 * i + 1],
+            "mean": _finite_or_none(np.mean(fit["r2"][2 * i : 2 * i + 2])),
+            "alpha": [float(a) for a in fit["alpha"][2 * i : 2 * i + 2]],
         }
+        for i, name in enumerate(names)
+    }
+    return objects, fit
+
+
+def position_probe(frames: Frames, test_fraction: float = 0.2, seed: int = 0) -> dict[str, Any]:
+    """-> {"frames", "bc_accuracy", ..., "r2": {camera: {object: {"x", "y", "mean", "alpha"}}}}: positions
+    in each camera's own frame ("frame_of": arena or robot); an egocentric camera's R^2 of arena
+    positions is also given, as "r2_arena"."""
+    result: dict[str, Any] = frames.summary()
+    result["frame_of"], result["r2"], result["r2_arena"] = {}, {}, {}
+    for camera, features in frames.features.items():
+        ego = frames.camera_view(camera) == "ego"
+        result["frame_of"][camera] = "robot" if ego else "arena"
+        objects, fit = _object_r2(features, frames.camera_positions(camera), frames, test_fraction, seed)
+        result["r2"][camera] = objects
+        result["train_frames"], result["test_frames"] = fit["train_frames"], fit["test_frames"]
+        if ego:
+            result["r2_arena"][camera] = _object_r2(features, frames.positions, frames, test_fraction, seed)[
+                0
+            ]
     return result
 
 

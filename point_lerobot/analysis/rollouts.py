@@ -4,6 +4,9 @@ the model's per-camera features, its argmax, the expert's action and the true po
 
 Object names: `robot`, `goal` (the centre of the goal region), `target_0`, `target_1`, ... (blocks of the
 goal colour) and `distractor_0`, ... (the others), each an (x, y) in the arena's [-1, 1] coordinates.
+An egocentric camera turns with the robot, so what its image shows is each object's position in the
+robot's frame (`Frames.camera_positions`): the analyses read positions in the frame of the camera whose
+feature they probe.
 """
 
 import argparse
@@ -107,6 +110,7 @@ class Episode:
     observations: list[dict[str, Any]]
     expert_actions: np.ndarray  # (T,)
     positions: dict[str, np.ndarray]  # name -> (T, 2)
+    headings: np.ndarray  # (T,) the robot's angle, radians
     success: bool
     renders: list[np.ndarray] | None = None
     """env.render() of each frame, when asked for (figures)."""
@@ -125,11 +129,12 @@ def expert_episodes(
         for seed in seeds:
             obs, info = env.reset(seed=seed)
             expert.reset()
-            observations, actions, renders, positions = [], [], [], []
+            observations, actions, renders, positions, headings = [], [], [], [], []
             done = False
             while not done:
                 observations.append(obs)
                 positions.append(object_positions(env))
+                headings.append(env.unwrapped.world.robot.body.angle)
                 if keep_renders:
                     renders.append(env.render())
                 action = expert.act()
@@ -142,6 +147,7 @@ def expert_episodes(
                 observations,
                 np.array(actions),
                 stacked,
+                np.array(headings),
                 bool(info.get("is_success", False)),
                 renders if keep_renders else None,
             )
@@ -199,7 +205,8 @@ class Frames:
     """Every frame of the expert's episodes, with one checkpoint's features of it."""
 
     features: dict[str, np.ndarray]  # image key -> (N, feature_dim)
-    positions: dict[str, np.ndarray]  # object -> (N, 2)
+    positions: dict[str, np.ndarray]  # object -> (N, 2), arena coordinates
+    headings: np.ndarray  # (N,) the robot's angle
     episodes: np.ndarray  # (N,) episode number, for splits by episode
     expert_actions: np.ndarray  # (N,)
     policy_actions: np.ndarray  # (N,)
@@ -210,6 +217,24 @@ class Frames:
     @property
     def num_frames(self) -> int:
         return len(self.episodes)
+
+    def camera_view(self, key: str) -> str:
+        return self.spec.cameras[key] or self.spec.view
+
+    def camera_positions(self, key: str) -> dict[str, np.ndarray]:
+        """Where each object is in what camera `key` shows: arena coordinates for the fixed camera; for
+        the egocentric one, the robot's frame (x to its right, y ahead), without the robot itself, which
+        that camera always shows at one spot."""
+        if self.camera_view(key) != "ego":
+            return self.positions
+        robot = self.positions["robot"]
+        c, s = np.cos(self.headings)[:, None], np.sin(self.headings)[:, None]
+        relative = {}
+        for name, p in self.positions.items():
+            if name != "robot":
+                d = p - robot
+                relative[name] = np.concatenate([c * d[:, :1] + s * d[:, 1:], c * d[:, 1:] - s * d[:, :1]], 1)
+        return relative
 
     @property
     def bc_accuracy(self) -> float:
@@ -236,7 +261,7 @@ def collect_frames(
     spec = observation_spec(policy.config, view)
     feats: dict[str, list[np.ndarray]] = {key: [] for key in policy.model.image_keys}
     positions: dict[str, list[np.ndarray]] = {}
-    episodes, expert, predicted, solved = [], [], [], []
+    episodes, headings, expert, predicted, solved = [], [], [], [], []
     rollouts = expert_episodes(task, seeds, spec)
     bar = tqdm(rollouts, total=len(seeds), desc="expert rollouts", disable=not progress)
     for number, episode in enumerate(bar):
@@ -246,12 +271,14 @@ def collect_frames(
         for name, p in episode.positions.items():
             positions.setdefault(name, []).append(p)
         episodes.append(np.full(len(actions), number))
+        headings.append(episode.headings)
         expert.append(episode.expert_actions)
         predicted.append(actions)
         solved.append(episode.success)
     return Frames(
         features={key: np.concatenate(f) for key, f in feats.items()},
         positions={name: np.concatenate(p) for name, p in positions.items()},
+        headings=np.concatenate(headings),
         episodes=np.concatenate(episodes),
         expert_actions=np.concatenate(expert),
         policy_actions=np.concatenate(predicted),
