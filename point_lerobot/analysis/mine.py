@@ -29,6 +29,7 @@ from point_lerobot.analysis.rollouts import (
     frames_from_args,
     run_command,
     select_positions,
+    standardise,
 )
 
 EVAL_SHUFFLES = 8
@@ -64,9 +65,7 @@ def dv_bound(t_net: StatisticsNetwork, x: Tensor, z: Tensor, generator: torch.Ge
 
 
 def _standardise(train: np.ndarray, *others: np.ndarray) -> list[Tensor]:
-    mean, std = train.mean(axis=0), train.std(axis=0)
-    std = np.where(std > 1e-8, std, 1.0)
-    return [torch.as_tensor((a - mean) / std, dtype=torch.float32) for a in (train, *others)]
+    return [torch.as_tensor(a, dtype=torch.float32) for a in standardise(train, *others)]
 
 
 def estimate_mi(

@@ -24,22 +24,12 @@ from point_lerobot.analysis.rollouts import (
     episode_split,
     frames_from_args,
     run_command,
+    standardise,
 )
 
 ALPHAS = np.logspace(-2, 5, 15)
 """Ridge strengths tried, for standardised features (the penalty is alpha * ||w||^2)."""
 FOLDS = 5
-STD_FLOOR = 0.1
-
-
-def _standardise(train: np.ndarray, *others: np.ndarray) -> list[np.ndarray]:
-    """Per-feature z-scores, each feature's scale floored at STD_FLOOR of the typical live one: a ReLU
-    that fires on a handful of training frames would otherwise have a tiny scale, and its first firing on a
-    held-out frame a z-score in the thousands that swamps the fit."""
-    mean, std = train.mean(axis=0), train.std(axis=0)
-    live = std[std > 1e-8]
-    floor = STD_FLOOR * float(np.median(live)) if live.size else 1.0
-    return [(a - mean) / np.maximum(std, floor) for a in (train, *others)]
 
 
 def ridge_predictions(
@@ -47,7 +37,7 @@ def ridge_predictions(
 ) -> np.ndarray:
     """(len(alphas), n_eval, k) predictions of closed-form ridge fits, one per alpha, from one SVD of the
     standardised training features; the intercept is the training mean of y (not penalised)."""
-    x_train, x_eval = _standardise(x_train, x_eval)
+    x_train, x_eval = standardise(x_train, x_eval)
     y_mean = y_train.mean(axis=0)
     u, s, vt = np.linalg.svd(x_train, full_matrices=False)  # x = u diag(s) vt
     uty = u.T @ (y_train - y_mean)  # (r, k)

@@ -31,6 +31,8 @@ VIEWS = ("allo", "ego")
 IMAGE_KEY = "observation.image"
 CAMERA_PREFIX = "observation.images."
 STATE_DIM = 4
+STD_FLOOR = 0.1
+"""A feature's scale is at least this share of the median live feature's (`standardise`)."""
 FORBIDDEN_SEEDS = {"test": TEST, "LeRobot's default evaluation": LEROBOT_EVAL}
 """Diagnostics never look at the layouts results are reported on."""
 
@@ -286,6 +288,16 @@ def collect_frames(
         expert_success=float(np.mean(solved)),
         spec=spec,
     )
+
+
+def standardise(train: np.ndarray, *others: np.ndarray) -> list[np.ndarray]:
+    """Per-feature z-scores, each feature's scale floored at STD_FLOOR of the typical live one: a ReLU
+    that fires on a handful of training frames would otherwise have a tiny scale, and its first firing on a
+    held-out frame a z-score in the thousands that swamps the fit."""
+    mean, std = train.mean(axis=0), train.std(axis=0)
+    live = std[std > 1e-8]
+    floor = STD_FLOOR * float(np.median(live)) if live.size else 1.0
+    return [(a - mean) / np.maximum(std, floor) for a in (train, *others)]
 
 
 def select_positions(positions: dict[str, np.ndarray], name: str) -> np.ndarray:
