@@ -32,13 +32,17 @@ def test_training_accuracies_average_the_last_log_lines():
     assert training_accuracies(LOG.replace("disc_acc", "x")) == (0.6, None)
 
 
-def test_disc_acc_curve_reads_the_exact_step_from_lerobots_progress_bar():
-    bar = "Training:  28%|##8       | {step}/4000 [16:33<44:21,  1.09step/s]"
-    line = "INFO 2026-12-16 02:45:31 ot_train.py:641 step:1K smpl:70K loss:-0.065 acc:0.768 disc_acc:{acc}\n"
-    steps = [(1100, 0.56), (1200, 0.58), (1100, 0.6)]
-    log = "".join(bar.format(step=s) + line.format(acc=a) for s, a in steps)
-    assert disc_acc_curve(log) == [[1100, 0.6], [1200, 0.58]]  # resumed: the later value of step 1100
-    assert disc_acc_curve(LOG) is None  # no progress bar, no step to put it at
+def test_disc_acc_curve_puts_each_line_at_its_step_across_a_resume():
+    def run(total: int, accs: list[float]) -> str:
+        start = "INFO 2026-12-16 02:28:58 ot_train.py:598 Start offline training on a fixed dataset\n"
+        bar = "Training:  28%|##8       | {n}/{total} [16:33<44:21,  1.09step/s]"
+        line = "INFO 2026-12-16 02:45:31 ot_train.py:641 step:1K smpl:70K acc:0.768 disc_acc:{acc}\n"
+        return start + "".join(bar.format(n=n, total=total) + line.format(acc=a) for n, a in enumerate(accs))
+
+    # 4000 steps logged every 1000; cut off after step 3000 with its last checkpoint at 2000, resumed
+    log = run(4000, [0.5, 0.6, 0.7]) + "Resuming data order at epoch 3\n" + run(2000, [0.65, 0.75])
+    assert disc_acc_curve(log, 4000, 1000) == [[1000, 0.5], [2000, 0.6], [3000, 0.65], [4000, 0.75]]
+    assert disc_acc_curve(log.replace("disc_acc", "x"), 4000, 1000) is None
 
 
 def test_train_command_has_the_grid_settings_and_no_in_training_eval(tmp_path):

@@ -80,6 +80,19 @@ def test_discriminator_curves_are_drawn_for_the_cells_that_have_them(tmp_path):
     assert (tmp_path / "disc_acc.png").stat().st_size > 5_000
 
 
+def test_diagnostics_are_averaged_over_seeds_for_each_checkpoint_kind(tmp_path):
+    write(tmp_path, [row()])
+    diag = {"task": "MR-T1-v0", "view": "ego", "label": "point", "episodes": 100, "bc_accuracy": 0.7}
+    lines = [diag | {"seed": 0, "checkpoints": ["chosen", "last"], "r2": {"goal": 0.6}, "mine_bits": 2.0},
+             diag | {"seed": 1, "checkpoints": ["chosen"], "r2": {"goal": 0.8}, "mine_bits": 3.0},
+             diag | {"seed": 1, "checkpoints": ["last"], "r2": {"goal": 0.2}, "mine_bits": 1.0}]  # fmt: skip
+    (tmp_path / "diagnostics.jsonl").write_text("".join(json.dumps(d) + "\n" for d in lines))
+    write_report(tmp_path)
+    table = (tmp_path / "table.md").read_text()
+    assert "| MR-T1-v0 | ego | point | chosen | 0,1 | 0.70 | 2.50 | 0.700 |" in table
+    assert "| MR-T1-v0 | ego | point | last | 0,1 | 0.40 | 1.50 | 0.700 |" in table
+
+
 def test_report_via_the_command_line(tmp_path):
     empty = experiments("report", tmp_path, timeout=120)
     assert empty.returncode == 2 and empty.stderr.startswith("error: ") and "no results yet" in empty.stderr

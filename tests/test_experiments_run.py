@@ -72,6 +72,16 @@ def test_a_tiny_grid_runs_names_its_failed_cell_and_never_reruns_a_finished_one(
     assert f"all 1 cells of grid 'tiny' are done in {out}; nothing to run" in again.stdout
     assert len(rows(out)) == 2
 
+    measured = experiments("diagnose", out, "--episodes", "3", "--mine-steps", "5")
+    assert measured.returncode == 0, measured.stderr[-3000:]
+    (diag,) = [json.loads(line) for line in (out / "diagnostics.jsonl").read_text().splitlines()]
+    assert (diag["cell"], diag["step"], diag["frame_of"]) == (good, 4, "arena")
+    assert diag["checkpoints"] == ["chosen", "last"]  # checkpoint "last": one step, measured once
+    assert set(diag["r2"]) == {"robot", "goal", "target_0"}  # MR-T1 has no distractor
+    assert diag["mine_object"] == "target" and diag["r2_arena"] is None
+    again = experiments("diagnose", out, "--episodes", "3")
+    assert "every finished point_bc cell is measured" in again.stdout and again.returncode == 0
+
 
 @pytest.mark.slow
 @pytest.mark.parametrize("backend", ["local", "ray"])
@@ -86,6 +96,7 @@ def test_the_smoke_grid_end_to_end(tmp_path, backend):
     }
     point = next(r for r in lines if r["regularizer"] == "point")
     assert point["disc_acc"] is not None and point["checkpoint_step"] in (10, 20)
+    assert [step for step, _ in point["disc_acc_curve"]] == [15, 20]  # after the warm-up, every log line
     chosen = json.loads((out / "cells" / point["cell"] / "checkpoint.json").read_text())
     assert set(chosen["validation"]) == {"10", "20"}
     assert point["validation"]["10"]["n_episodes"] == 10  # every line says what chose its checkpoint

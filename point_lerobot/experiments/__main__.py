@@ -9,6 +9,7 @@ from fnmatch import fnmatchcase as fnmatch
 from pathlib import Path
 
 from point_lerobot.experiments.grid import GridError, shipped_grids
+from point_lerobot.experiments.results import RESULTS
 
 EXIT_USAGE = 2
 
@@ -42,6 +43,13 @@ def parser() -> argparse.ArgumentParser:
     )
     c = sub.add_parser("check", help="check a grid file and list its cells; runs nothing")
     c.add_argument("grid")
+    d = sub.add_parser(
+        "diagnose", help="position probe and MINE on each finished point_bc cell of DIR (resumable)"
+    )
+    d.add_argument("out", type=Path)
+    d.add_argument("--episodes", type=int, default=100, help="expert episodes on validation layouts")
+    d.add_argument("--mine-steps", type=int, default=3000)
+    d.add_argument("--device", default="cpu")
     rep = sub.add_parser("report", help="write DIR/table.md and the figures from DIR/results.jsonl")
     rep.add_argument("out", type=Path)
     return p
@@ -58,6 +66,22 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: {e}", file=sys.stderr)
             return EXIT_USAGE
         print("\n".join(f"wrote {p}" for p in paths))
+        return 0
+
+    if args.command == "diagnose":
+        from point_lerobot.experiments.diagnose import diagnose
+
+        if not (args.out / RESULTS).is_file():
+            print(f"error: {args.out / RESULTS}: no results yet (run the grid first)", file=sys.stderr)
+            return EXIT_USAGE
+        if args.episodes < 3 or args.mine_steps < 1:  # the splits need a test, a fit and a check episode
+            print("error: --episodes must be >= 3 and --mine-steps >= 1", file=sys.stderr)
+            return EXIT_USAGE
+        try:
+            diagnose(args.out, args.episodes, args.mine_steps, args.device)
+        except (ValueError, OSError) as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 1
         return 0
 
     from point_lerobot.experiments.grid import load

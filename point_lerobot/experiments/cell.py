@@ -135,7 +135,7 @@ class CellRun:
         step, checkpoint = self.choose_checkpoint(device)
         train_log = (self.dir / "train.log").read_text()
         accuracy, disc_accuracy = results.training_accuracies(train_log)
-        disc_curve = results.disc_acc_curve(train_log)
+        disc_curve = results.disc_acc_curve(train_log, cell.train.steps, cell.train.log_freq)
         validation = self.validation_curve()
         written = []
         for setting in todo:

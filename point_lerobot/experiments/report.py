@@ -9,6 +9,7 @@ from pathlib import Path
 
 from point_lerobot.experiments import results
 from point_lerobot.experiments.catalog import POINT_BC, POLICIES
+from point_lerobot.experiments.diagnose import DIAGNOSTICS, mean_over_seeds
 from point_lerobot.experiments.stats import Interval, t_interval, wilson
 
 PAPER_TABLE1 = {
@@ -177,6 +178,7 @@ def table_markdown(rows: list[dict], out: Path) -> str:
             shown = f"{task} ({view})" if len({g.view for g in gs}) > 1 else task
             lines.append(f"| {shown} | {demos} | " + " | ".join(entries) + " |")
     lines += validation_markdown(gs)
+    lines += diagnostics_markdown(results.read(out, DIAGNOSTICS))
     lines += ["", "## Every group", ""]
     lines.append(
         "| task | demos | view | regularizer or policy | setting | seeds | episodes | success | mean score "
@@ -191,6 +193,30 @@ def table_markdown(rows: list[dict], out: Path) -> str:
         fields += [_fmt(g.mean("eval_s"), 0), g.rows[0]["device_name"]]
         lines.append("| " + " | ".join(map(str, fields)) + " |")
     return "\n".join(lines) + "\n"
+
+
+def diagnostics_markdown(lines: list[dict]) -> list[str]:
+    """`diagnose`'s figures, mean over seeds: how much position each method's features hold."""
+    if not lines:
+        return []
+    summary = mean_over_seeds(lines)
+    objects = sorted({o for s in summary.values() for o in s["r2"]}, key=lambda o: (o[0] != "t", o))
+    text = [
+        "",
+        f"## Diagnostics (`diagnose`: {lines[0]['episodes']} expert episodes on validation layouts)",
+        "",
+        "Held-out R^2 of each object's position (in the camera's frame) from the encoder feature, MINE "
+        "bits of the targets' position, and BC accuracy on the same frames; mean over seeds.",
+        "",
+        "| task | view | method | checkpoint | seeds | " + " | ".join(f"R^2 {o}" for o in objects)
+        + " | MINE bits | BC acc. |",
+        "|---|---|---|---|---|" + "---|" * (len(objects) + 2),
+    ]  # fmt: skip
+    for (task, view, label, kind), s in sorted(summary.items()):
+        fields = [task, view, label, kind, ",".join(map(str, s["seeds"]))]
+        fields += [_fmt(s["r2"].get(o)) for o in objects] + [_fmt(s["mine_bits"]), _fmt(s["bc_accuracy"], 3)]
+        text.append("| " + " | ".join(fields) + " |")
+    return text
 
 
 def validation_markdown(gs: list[Group]) -> list[str]:

@@ -14,15 +14,16 @@ LAST_LOG_LINES = 3
 LOG_LINE = re.compile(r"\bstep:\S+ .*")
 ACC = re.compile(r"(?<![\w])acc:([-+0-9.eE]+)")
 DISC_ACC = re.compile(r"\bdisc_acc:([-+0-9.eE]+)")
-STEP_THEN_DISC_ACC = re.compile(r"(\d+)/\d+ \[[^\]\r\n]*\]INFO [^\r\n]*?\bdisc_acc:([-+0-9.eE]+)")
-"""LeRobot's progress bar (`1100/4000 [16:33<44:21, ...]`) right before a log line: the exact step, which
-the line itself rounds (`step:1K`)."""
+START = "Start offline training"
+"""LeRobot's line at the start of each training run: the first, and each resume."""
+PROGRESS_TOTAL = re.compile(r"\| *\d+/(\d+) \[")
+"""LeRobot's progress bar counts the steps of this run: `cfg.steps - the step it resumed from`."""
 
 
-def append(out: Path, row: dict) -> None:
+def append(out: Path, row: dict, name: str = RESULTS) -> None:
     """Appends one line under an exclusive lock (cells of several processes share the file) and fsyncs."""
     line = (json.dumps(row, sort_keys=False) + "\n").encode()
-    fd = os.open(out / RESULTS, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    fd = os.open(out / name, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX)
         os.write(fd, line)
@@ -31,9 +32,9 @@ def append(out: Path, row: dict) -> None:
         os.close(fd)
 
 
-def read(out: Path) -> list[dict]:
+def read(out: Path, name: str = RESULTS) -> list[dict]:
     """Every complete line; a line cut off by a crash (no newline, bad JSON) is ignored."""
-    path = out / RESULTS
+    path = out / name
     if not path.is_file():
         return []
     rows = []
@@ -57,10 +58,20 @@ def training_accuracies(train_log: str) -> tuple[float | None, float | None]:
     return _tail_mean(lines, ACC), _tail_mean(lines, DISC_ACC)
 
 
-def disc_acc_curve(train_log: str) -> list[list[float]] | None:
-    """[[step, D's accuracy], ...] from every log line that carries it, in step order; a step logged
-    twice (training resumed from a checkpoint) keeps its later value. None where no line carries it."""
-    curve = {int(step): float(acc) for step, acc in STEP_THEN_DISC_ACC.findall(train_log)}
+def disc_acc_curve(train_log: str, steps: int, log_freq: int) -> list[list[float]] | None:
+    """[[step, D's accuracy], ...] from every log line that carries it, in step order. LeRobot logs every
+    `log_freq` steps but prints the step rounded (`step:1K`), so each run's lines are counted from the step
+    it started at: 0, or for a resumed run `steps` less its progress bar's total. A step logged twice (a
+    run cut off after its last checkpoint, then resumed) keeps its later value. None where no line has it."""
+    curve: dict[int, float] = {}
+    for number, run in enumerate(train_log.split(START)[1:]):
+        total = PROGRESS_TOTAL.search(run)
+        if number and total is None:
+            return None  # a resumed run without a progress bar: where it started is unknown
+        start = steps - int(total.group(1)) if number else 0
+        for k, line in enumerate(LOG_LINE.findall(run), 1):
+            if m := DISC_ACC.search(line):
+                curve[start + k * log_freq] = float(m.group(1))
     return [[step, curve[step]] for step in sorted(curve)] or None
 
 
