@@ -16,7 +16,7 @@ ACC = re.compile(r"(?<![\w])acc:([-+0-9.eE]+)")
 DISC_ACC = re.compile(r"\bdisc_acc:([-+0-9.eE]+)")
 START = "Start offline training"
 """LeRobot's line at the start of each training run: the first, and each resume."""
-PROGRESS_TOTAL = re.compile(r"\| *\d+/(\d+) \[")
+PROGRESS_TOTAL = re.compile(r"Training: *\d+%\|[^|]*\| *\d+/(\d+) \[")
 """LeRobot's progress bar counts the steps of this run: `cfg.steps - the step it resumed from`."""
 
 
