@@ -1,6 +1,7 @@
 """Each cell's command lines are the user's own commands with the grid's settings, evaluation plays only
 held-out test seeds, and the training log's accuracies are read from LeRobot's log lines."""
 
+import json
 import subprocess
 from pathlib import Path
 
@@ -8,6 +9,7 @@ from experiments_helpers import write_grid
 
 from point_lerobot import seeds
 from point_lerobot.experiments import commands
+from point_lerobot.experiments.cell import CellRun
 from point_lerobot.experiments.grid import EvalSetting, load
 from point_lerobot.experiments.results import disc_acc_curve, training_accuracies
 from point_lerobot.train_flags import fast_train_flags
@@ -43,6 +45,24 @@ def test_disc_acc_curve_puts_each_line_at_its_step_across_a_resume():
     log = run(4000, [0.5, 0.6, 0.7]) + "Resuming data order at epoch 3\n" + run(2000, [0.65, 0.75])
     assert disc_acc_curve(log, 4000, 1000) == [[1000, 0.5], [2000, 0.6], [3000, 0.65], [4000, 0.75]]
     assert disc_acc_curve(log.replace("disc_acc", "x"), 4000, 1000) is None
+
+
+def test_point_chooses_only_among_checkpoints_saved_after_its_warm_up(tmp_path):
+    """Before its warm-up ends a POINT cell is plain BC, weight for weight its vanilla twin: a choice that
+    took such a checkpoint would report vanilla BC as POINT."""
+    cells = {c.regularizer.name: c for c in load("cpu-small").cells}
+    none, point = CellRun(tmp_path, cells["none"], 1), CellRun(tmp_path, cells["point"], 1)
+    assert point.cell.overrides["point_warmup_steps"] == 1000
+    steps = [1000, 2000, 3000, 4000]
+    assert none.eligible_steps(steps) == steps and point.eligible_steps(steps) == [2000, 3000, 4000]
+    assert point.eligible_steps([500, 1000]) == [1000]  # none after the warm-up: the last one
+    cell = point.train_dir / "checkpoints"
+    for step in steps:
+        (cell / f"{step:06d}" / "pretrained_model").mkdir(parents=True)
+    scores = {str(s): {"mean_score": v, "mean_progress": v} for s, v in zip(steps, [0.9, 0.5, 0.7, 0.6])}
+    (point.dir / "checkpoint.json").write_text(json.dumps({"step": 1000, "validation": scores}))
+    assert point.choose_checkpoint("cpu")[0] == 3000  # the stored scores, re-chosen by the rule
+    assert json.loads((point.dir / "checkpoint.json").read_text())["eligible"] == [2000, 3000, 4000]
 
 
 def test_train_command_has_the_grid_settings_and_no_in_training_eval(tmp_path):

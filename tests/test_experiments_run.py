@@ -95,7 +95,7 @@ def test_the_smoke_grid_end_to_end(tmp_path, backend):
         (reg, s) for reg in ("none", "point") for s in ("test", "training")
     }
     point = next(r for r in lines if r["regularizer"] == "point")
-    assert point["disc_acc"] is not None and point["checkpoint_step"] in (10, 20)
+    assert point["disc_acc"] is not None and point["checkpoint_step"] == 20  # 10 ends the warm-up
     assert [step for step, _ in point["disc_acc_curve"]] == [15, 20]  # after the warm-up, every log line
     chosen = json.loads((out / "cells" / point["cell"] / "checkpoint.json").read_text())
     assert set(chosen["validation"]) == {"10", "20"}

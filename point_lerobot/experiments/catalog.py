@@ -107,22 +107,26 @@ def _lerobot_config(policy: str) -> dict[str, ast.AnnAssign]:
     return _config_fields(source, class_name, f"lerobot/{path}")
 
 
+def _config_items(policy: str) -> dict[str, ast.AnnAssign]:
+    if policy == POINT_BC:
+        return _config_fields(_policy_source("configuration_point_bc"), "PointBCConfig", POLICY_PACKAGE)
+    return _lerobot_config(policy)
+
+
 @cache
 def policy_fields(policy: str = POINT_BC) -> dict[str, str]:
     """A policy's config fields -> their annotation as written (`float`, `list[str]`, ...): for point_bc
     `PointBCConfig`'s own fields and the `BASE_FIELDS` it uses, for LeRobot's policies (`POLICIES`) the
     fields their config class declares."""
-    if policy == POINT_BC:
-        own = _config_fields(_policy_source("configuration_point_bc"), "PointBCConfig", POLICY_PACKAGE)
-        return BASE_FIELDS | {name: ast.unparse(item.annotation) for name, item in own.items()}
-    return {name: ast.unparse(item.annotation) for name, item in _lerobot_config(policy).items()}
+    declared = {name: ast.unparse(item.annotation) for name, item in _config_items(policy).items()}
+    return BASE_FIELDS | declared if policy == POINT_BC else declared
 
 
 @cache
 def policy_defaults(policy: str) -> dict[str, object]:
-    """A LeRobot policy's literal field defaults (`chunk_size = 100`); computed defaults are left out."""
+    """A policy's literal field defaults (`chunk_size = 100`); computed defaults are left out."""
     found = {}
-    for name, item in _lerobot_config(policy).items():
+    for name, item in _config_items(policy).items():
         try:
             found[name] = ast.literal_eval(item.value) if item.value is not None else None
         except ValueError:

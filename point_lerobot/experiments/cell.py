@@ -175,27 +175,41 @@ class CellRun:
                 found[int(path.name)] = path / "pretrained_model"
         return dict(sorted(found.items()))
 
+    def eligible_steps(self, steps: list[int]) -> list[int]:
+        """The checkpoints a `best-val` choice may take: for POINT, only those saved after its warm-up, which
+        are plain BC (a POINT cell's step-1000 checkpoint is its vanilla twin's, weight for weight); the
+        last one where none is."""
+        cell = self.cell
+        if cell.policy != catalog.POINT_BC or cell.regularizer.name != "point":
+            return steps
+        warmup = cell.overrides.get(
+            "point_warmup_steps", catalog.policy_defaults(catalog.POINT_BC)["point_warmup_steps"]
+        )
+        return [s for s in steps if s > warmup] or steps[-1:]
+
     def choose_checkpoint(self, device: str) -> tuple[int, Path]:
-        """The last checkpoint, or the best on validation layouts (mean score, then progress, then the
-        later step); never chosen on test layouts."""
+        """The last checkpoint, or the best of the eligible ones on validation layouts (mean score, then
+        progress, then the later step); never chosen on test layouts. Validation scores are kept in
+        checkpoint.json, so a rerun re-applies the rule to them without playing them again."""
         found = self.checkpoints()
         if self.cell.train.checkpoint == "last":
             step = max(found)
             return step, found[step]
         chosen = self.dir / "checkpoint.json"
-        if chosen.is_file():
-            step = json.loads(chosen.read_text())["step"]
-            self.note(f"checkpoint step {step} was chosen on validation layouts before: see {chosen}")
-            return step, found[step]
         n = self.cell.eval.validation_episodes
-        scores = {}
-        for step, path in found.items():
-            setting = EvalSetting(f"val_{step}", "validation", n)
-            metrics, _ = self.evaluate(path, device, setting)
-            scores[step] = metrics
-        best = max(scores, key=lambda s: (scores[s]["mean_score"], scores[s]["mean_progress"], s))
-        chosen.write_text(json.dumps({"step": best, "validation": scores}, indent=1))
-        self.note(f"checkpoint chosen on {n} validation layouts: step {best}")
+        if chosen.is_file():
+            scores = {int(step): m for step, m in json.loads(chosen.read_text())["validation"].items()}
+        else:
+            scores = {}
+            for step, path in found.items():
+                setting = EvalSetting(f"val_{step}", "validation", n)
+                scores[step], _ = self.evaluate(path, device, setting)
+        eligible = self.eligible_steps(sorted(scores))
+        best = max(eligible, key=lambda s: (scores[s]["mean_score"], scores[s]["mean_progress"], s))
+        record = {"step": best, "eligible": eligible, "validation": {str(s): m for s, m in scores.items()}}
+        if not chosen.is_file() or json.loads(chosen.read_text()) != record:
+            chosen.write_text(json.dumps(record, indent=1))
+            self.note(f"checkpoint chosen on {n} validation layouts: step {best} (of {eligible})")
         return best, found[best]
 
     def validation_curve(self) -> dict[str, dict] | None:
