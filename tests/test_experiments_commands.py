@@ -59,7 +59,8 @@ def test_point_chooses_only_among_checkpoints_saved_after_its_warm_up(tmp_path):
     cell = point.train_dir / "checkpoints"
     for step in steps:
         (cell / f"{step:06d}" / "pretrained_model").mkdir(parents=True)
-    scores = {str(s): {"mean_score": v, "mean_progress": v} for s, v in zip(steps, [0.9, 0.5, 0.7, 0.6], strict=True)}
+    values = [0.9, 0.5, 0.7, 0.6]
+    scores = {str(s): {"mean_score": v, "mean_progress": v} for s, v in zip(steps, values, strict=True)}
     (point.dir / "checkpoint.json").write_text(json.dumps({"step": 1000, "validation": scores}))
     assert point.choose_checkpoint("cpu")[0] == 3000  # the stored scores, re-chosen by the rule
     assert json.loads((point.dir / "checkpoint.json").read_text())["eligible"] == [2000, 3000, 4000]
