@@ -180,7 +180,7 @@ def main(argv: list[str] | None = None) -> None:
     camera = args.camera or next(iter(frames.features))
     if camera not in frames.features:
         raise ValueError(f"`camera` must be one of {list(frames.features)}. Got {camera!r}.")
-    if args.object == "robot" and frames.camera_view(camera) == "ego":
+    if args.object == "robot" and frames.frame_of(camera) == "robot":
         raise ValueError("`object` robot: the egocentric camera shows the robot at one spot in every frame.")
     positions = select_positions(frames.camera_positions(camera), args.object)
     estimate = estimate_mi(
@@ -195,7 +195,7 @@ def main(argv: list[str] | None = None) -> None:
         progress=True,
     )
     result = {"checkpoint": str(args.checkpoint), "task": args.task, "object": args.object, "camera": camera}
-    result["frame_of"] = "robot" if frames.camera_view(camera) == "ego" else "arena"
+    result["frame_of"] = frames.frame_of(camera)
     emit({**result, **frames.summary(), **estimate}, args.out)
 
 

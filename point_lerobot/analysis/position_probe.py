@@ -125,15 +125,13 @@ def position_probe(frames: Frames, test_fraction: float = 0.2, seed: int = 0) ->
     result: dict[str, Any] = frames.summary()
     result["frame_of"], result["r2"], result["r2_arena"] = {}, {}, {}
     for camera, features in frames.features.items():
-        ego = frames.camera_view(camera) == "ego"
-        result["frame_of"][camera] = "robot" if ego else "arena"
+        result["frame_of"][camera] = frames.frame_of(camera)
         objects, fit = _object_r2(features, frames.camera_positions(camera), frames, test_fraction, seed)
         result["r2"][camera] = objects
         result["train_frames"], result["test_frames"] = fit["train_frames"], fit["test_frames"]
-        if ego:
-            result["r2_arena"][camera] = _object_r2(features, frames.positions, frames, test_fraction, seed)[
-                0
-            ]
+        if frames.frame_of(camera) == "robot":
+            arena, _ = _object_r2(features, frames.positions, frames, test_fraction, seed)
+            result["r2_arena"][camera] = arena
     return result
 
 

@@ -220,14 +220,16 @@ class Frames:
     def num_frames(self) -> int:
         return len(self.episodes)
 
-    def camera_view(self, key: str) -> str:
-        return self.spec.cameras[key] or self.spec.view
+    def frame_of(self, key: str) -> str:
+        """The frame `camera_positions` gives camera `key`'s positions in: `robot` for the egocentric
+        camera, else `arena`."""
+        return "robot" if (self.spec.cameras[key] or self.spec.view) == "ego" else "arena"
 
     def camera_positions(self, key: str) -> dict[str, np.ndarray]:
         """Where each object is in what camera `key` shows: arena coordinates for the fixed camera; for
         the egocentric one, the robot's frame (x to its right, y ahead), without the robot itself, which
         that camera always shows at one spot."""
-        if self.camera_view(key) != "ego":
+        if self.frame_of(key) == "arena":
             return self.positions
         robot = self.positions["robot"]
         c, s = np.cos(self.headings)[:, None], np.sin(self.headings)[:, None]

@@ -99,6 +99,18 @@ def cpu_name() -> str:
     return f"cpu: {os.cpu_count()} cores"
 
 
+def saved_checkpoints(train_dir: Path) -> dict[int, Path]:
+    """Step -> `pretrained_model` folder of each checkpoint lerobot-train saved in `train_dir`, by step."""
+    folder = train_dir / "checkpoints"
+    if not folder.is_dir():
+        return {}
+    found = {}
+    for path in folder.iterdir():
+        if path.name.isdigit() and (path / "pretrained_model").is_dir():
+            found[int(path.name)] = path / "pretrained_model"
+    return dict(sorted(found.items()))
+
+
 class CellRun:
     """The folder `DIR/cells/<id>/` of one cell and what was decided in it."""
 
@@ -168,13 +180,6 @@ class CellRun:
         marker.write_text(json.dumps({"train_s": round(seconds, 1)}))
         return round(seconds, 1)
 
-    def checkpoints(self) -> dict[int, Path]:
-        found = {}
-        for path in (self.train_dir / "checkpoints").iterdir():
-            if path.name.isdigit() and (path / "pretrained_model").is_dir():
-                found[int(path.name)] = path / "pretrained_model"
-        return dict(sorted(found.items()))
-
     def eligible_steps(self, steps: list[int]) -> list[int]:
         """The checkpoints a `best-val` choice may take: for POINT, only those saved after its warm-up, which
         are plain BC (a POINT cell's step-1000 checkpoint is its vanilla twin's, weight for weight); the
@@ -191,7 +196,7 @@ class CellRun:
         """The last checkpoint, or the best of the eligible ones on validation layouts (mean score, then
         progress, then the later step); never chosen on test layouts. Validation scores are kept in
         checkpoint.json, so a rerun re-applies the rule to them without playing them again."""
-        found = self.checkpoints()
+        found = saved_checkpoints(self.train_dir)
         if self.cell.train.checkpoint == "last":
             step = max(found)
             return step, found[step]

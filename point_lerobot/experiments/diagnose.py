@@ -13,7 +13,7 @@ from tqdm import tqdm
 
 from point_lerobot.experiments import results
 from point_lerobot.experiments.catalog import POINT_BC
-from point_lerobot.experiments.cell import say
+from point_lerobot.experiments.cell import saved_checkpoints, say
 from point_lerobot.seeds import VALIDATION
 
 DIAGNOSTICS = "diagnostics.jsonl"
@@ -21,36 +21,31 @@ MINE_OBJECT = "target"
 """MINE's X, as in the paper: every target's position."""
 
 
-def checkpoint_dir(out: Path, cell: str, step: int) -> Path:
-    return out / "cells" / cell / "train" / "checkpoints" / f"{step:06d}" / "pretrained_model"
-
-
-def todo(out: Path) -> list[tuple[dict, int, list[str]]]:
-    """(a results row of the cell, step, what the step is: `chosen`, `last` or both) still to measure."""
+def todo(out: Path) -> list[tuple[dict, int, Path, list[str]]]:
+    """(a results row of the cell, step, its checkpoint, what the step is: `chosen`, `last` or both) still
+    to measure."""
     done = {(r["cell"], r["step"]) for r in results.read(out, DIAGNOSTICS)}
     cells = {r["cell"]: r for r in results.read(out) if r.get("policy", POINT_BC) == POINT_BC}
     pending = []
     for cell, row in cells.items():
-        steps = sorted(
-            int(p.name) for p in (out / "cells" / cell / "train" / "checkpoints").glob("[0-9]*") if p.is_dir()
-        )
-        if not steps:
+        found = saved_checkpoints(out / "cells" / cell / "train")
+        if not found:
             continue  # the cell's folder is gone (another machine): nothing to measure here
         kinds: dict[int, list[str]] = {row["checkpoint_step"]: ["chosen"]}
-        kinds.setdefault(steps[-1], []).append("last")
+        kinds.setdefault(max(found), []).append("last")
         for step, kind in kinds.items():
-            if (cell, step) not in done and checkpoint_dir(out, cell, step).is_dir():
-                pending.append((row, step, kind))
+            if (cell, step) not in done and step in found:
+                pending.append((row, step, found[step], kind))
     return pending
 
 
-def measure(out: Path, row: dict, step: int, episodes: int, mine_steps: int, device: str) -> dict:
+def measure(checkpoint: Path, row: dict, episodes: int, mine_steps: int, device: str) -> dict:
     from point_lerobot.analysis.checkpoint import load_policy
     from point_lerobot.analysis.mine import estimate_mi
     from point_lerobot.analysis.position_probe import position_probe
     from point_lerobot.analysis.rollouts import collect_frames, select_positions
 
-    policy, preprocessor = load_policy(checkpoint_dir(out, row["cell"], step), device)
+    policy, preprocessor = load_policy(checkpoint, device)
     seeds = list(range(VALIDATION.start, VALIDATION.start + episodes))
     frames = collect_frames(policy, preprocessor, row["task"], seeds, row["view"], progress=False)
     probe = position_probe(frames)
@@ -58,7 +53,7 @@ def measure(out: Path, row: dict, step: int, episodes: int, mine_steps: int, dev
     positions = select_positions(frames.camera_positions(camera), MINE_OBJECT)
     mine = estimate_mi(positions, frames.features[camera], frames.episodes, steps=mine_steps)
     return {
-        "frame_of": probe["frame_of"][camera],
+        "frame_of": frames.frame_of(camera),
         "r2": {name: v["mean"] for name, v in probe["r2"][camera].items()},
         "r2_arena": {name: v["mean"] for name, v in probe["r2_arena"].get(camera, {}).items()} or None,
         "mine_object": MINE_OBJECT,
@@ -77,8 +72,8 @@ def diagnose(out: Path, episodes: int = 100, mine_steps: int = 3000, device: str
         say(f"nothing to diagnose in {out}: every finished point_bc cell is measured")
         return 0
     torch.set_num_threads(1)
-    for row, step, kind in tqdm(pending, desc="diagnose", unit="checkpoint"):
-        figures = measure(out, row, step, episodes, mine_steps, device)
+    for row, step, checkpoint, kind in tqdm(pending, desc="diagnose", unit="checkpoint"):
+        figures = measure(checkpoint, row, episodes, mine_steps, device)
         keys = ("grid", "cell", "task", "regularizer", "label", "overrides", "seed", "view", "disc_acc")
         line = {k: row.get(k) for k in keys} | {"step": step, "checkpoints": kind, "episodes": episodes}
         results.append(out, line | figures, DIAGNOSTICS)
