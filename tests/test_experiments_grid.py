@@ -44,6 +44,10 @@ BAD = {
         "bad.toml: evaluation: unknown field",
     ),
     "bad distractors": (GOOD + "\n[eval]\ndistractors = [7]\n", "bad.toml: [eval] distractors: must list"),
+    "distractors of a task not trained": (
+        GOOD + '\n[eval]\ndistractors = { "MR-T2-v0" = [0, 1] }\n',
+        "bad.toml: [eval] distractors.MR-T2-v0: names a task the grid does not train (MR-T1-v0)",
+    ),
     "best-val without checkpoints": (
         GOOD.replace("steps = 10", 'steps = 10\ncheckpoint = "best-val"'),
         "bad.toml: [train] save_freq: must be in [1, steps)",
@@ -120,10 +124,13 @@ def test_shipped_grids_expand_into_the_cells_of_the_issue():
     demos = {d.task: d.demos for d in table1.datasets}
     assert demos == {"MR-T1-v0": 50, "MR-T1D-v0": 100, "MR-T2-v0": 100, "MR-T2D-v0": 100, "MR-T3-v0": 100}
     assert {c.regularizer.name for c in table1.cells} == set(catalog.regularizers())
-    distractors = load("distractors").cells[0]
-    assert [(s.name, s.n_distractors) for s in distractors.evals] == [
-        ("test_d0", 0), ("test_d1", 1), ("test_d2", 2), ("test_d3", 3)
-    ]  # fmt: skip
+    distractors = load("distractors").cells[0]  # trained with 1 distractor: `test` is that count
+    evals = [(s.name, s.n_distractors) for s in distractors.evals]
+    assert evals == [("test", None), ("test_d0", 0), ("test_d2", 2), ("test_d3", 3)]
+    study = {c.dataset.task: [s.name for s in c.evals] for c in load("cpu-small").cells}
+    assert study == {  # Figure 5 on the study's own MR-T1D cells
+        "MR-T1-v0": ["test", "training"], "MR-T1D-v0": ["test", "test_d0", "test_d2", "test_d3", "training"]
+    }  # fmt: skip
     assert sorted({c.dataset.demos for c in load("data-size").cells}) == [25, 50, 75, 100]
     assert len({c.dataset.seed for c in load("data-size").cells}) == 1  # nested: prefixes of one stream
 

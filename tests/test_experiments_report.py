@@ -60,8 +60,8 @@ def test_table_md_has_the_intervals_and_the_paper_column(tmp_path):
 
 def test_distractor_and_data_size_figures(tmp_path):
     rows = []
-    for k in range(4):
-        setting = {"setting": f"test_d{k}", "n_distractors": k}
+    for k in range(4):  # trained with 1 distractor: `test` is that count, `test_d{k}` the others
+        setting = {"setting": "test" if k == 1 else f"test_d{k}", "n_distractors": k}
         rows.append(row(cell="a", task="MR-T1D-v0", mean_score=0.5 - k / 10, **setting))
     for demos in (25, 50, 75, 100):
         rows.append(row(cell=f"n{demos}", demos=demos, mean_score=demos / 200))

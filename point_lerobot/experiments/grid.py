@@ -101,7 +101,8 @@ class EvalSetting:
 class EvalSettings:
     episodes: int = 200
     batch_size: int = 50
-    distractors: tuple[int, ...] = ()
+    distractors: tuple[tuple[str, tuple[int, ...]], ...] = ()
+    """(task, counts) pairs: each count other than the task's own adds a `test_d{k}` setting (Figure 5)."""
     training_layouts: int = 0
     validation_episodes: int = 50
 
@@ -263,7 +264,7 @@ def load(grid: str | Path) -> Grid:
     for i, reg in others:
         _check_config(path, i, reg, train)
     regs = [r for _, r in point_bc + others]
-    eval_settings = _eval_settings(_Checker(path, "eval", raw.get("eval", {}), EVAL))
+    eval_settings = _eval_settings(_Checker(path, "eval", raw.get("eval", {}), EVAL), task_names)
     data = _Checker(path, "data", raw.get("data", {}), DATA)
     datasets = _datasets(data, task_names, known_tasks, "onehot" if others else "id")
 
@@ -368,14 +369,20 @@ def _check_config(path: Path, i: int, reg: Regularizer, train: TrainSettings) ->
     _Checker(path, "train", {}, ()).fail(f"overrides.{name}", rule + hint)
 
 
-def _eval_settings(t: _Checker) -> EvalSettings:
-    distractors = t.get("distractors", [], list, "a list of distractor counts")
-    if not all(_is(k, int) and 0 <= k <= 3 for k in distractors) or len(set(distractors)) != len(distractors):
-        t.fail("distractors", f"must list distinct distractor counts in 0..3; got {distractors!r}")
+def _eval_settings(t: _Checker, task_names: list[str]) -> EvalSettings:
+    distractors = t.get("distractors", [], (list, dict), "a list of counts or a table task -> counts")
+    by_task = distractors if isinstance(distractors, dict) else dict.fromkeys(task_names, distractors)
+    for task, counts in by_task.items():
+        where = "distractors" if isinstance(distractors, list) else f"distractors.{task}"
+        if task not in task_names:
+            t.fail(where, f"names a task the grid does not train ({', '.join(task_names)})")
+        valid = isinstance(counts, list) and all(_is(k, int) and 0 <= k <= 3 for k in counts)
+        if not valid or len(set(counts)) != len(counts):
+            t.fail(where, f"must list distinct distractor counts in 0..3; got {counts!r}")
     settings = EvalSettings(
         episodes=t.number("episodes", EvalSettings.episodes, 1),
         batch_size=t.number("batch_size", EvalSettings.batch_size, 1),
-        distractors=tuple(distractors),
+        distractors=tuple((task, tuple(counts)) for task, counts in by_task.items()),
         training_layouts=t.number("training_layouts", 0, 0),
         validation_episodes=t.number("validation_episodes", EvalSettings.validation_episodes, 1),
     )
@@ -428,10 +435,10 @@ def _datasets(t: _Checker, task_names: list[str], known: dict, action_encoding: 
 
 
 def _evals(settings: EvalSettings, dataset: Dataset) -> tuple[EvalSetting, ...]:
-    if settings.distractors:
-        evals = [EvalSetting(f"test_d{k}", "test", settings.episodes, k) for k in settings.distractors]
-    else:
-        evals = [EvalSetting("test", "test", settings.episodes)]
+    own = catalog.tasks()[dataset.task].n_distractors
+    evals = [EvalSetting("test", "test", settings.episodes)]
+    counts = dict(settings.distractors).get(dataset.task, ())
+    evals += [EvalSetting(f"test_d{k}", "test", settings.episodes, k) for k in counts if k != own]
     if settings.training_layouts:
         n = min(settings.training_layouts, dataset.demos)
         evals.append(EvalSetting("training", "training", n))

@@ -374,11 +374,12 @@ def write_report(out: Path) -> list[Path]:
     gs = groups(rows)
     main_setting = "test" if any(g.setting == "test" for g in gs) else gs[0].setting
     written.append(bar_chart(rows, out / "table.png", main_setting))
-    distractor_groups = [g for g in gs if g.setting.startswith("test_d")]
-    if len({g.n_distractors for g in distractor_groups}) > 1:
-        points: dict[str, list] = defaultdict(list)
-        for g in distractor_groups:
-            points[f"{g.name} ({g.task})"].append((g.n_distractors, g))
+    by_run: dict[tuple, list] = defaultdict(list)
+    for g in gs:  # `test` at the task's own count, `test_d{k}` at the others
+        if g.setting == "test" or g.setting.startswith("test_d"):
+            by_run[(g.name, g.task, g.demos, g.view)].append((g.n_distractors, g))
+    points = {f"{k[0]} ({k[1]})": p for k, p in by_run.items() if len({n for n, _ in p}) > 1}
+    if points:
         written.append(line_figure(points, out / "distractors.png", "distractors at evaluation",
                                    "trained with the task's distractors (Figure 5)"))  # fmt: skip
     test_groups = [g for g in gs if g.setting == main_setting]
