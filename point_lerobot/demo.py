@@ -116,7 +116,7 @@ def main() -> None:
     t = _stage(4, "drawing GradCAM++ heatmaps over evaluation frames", 15)
     from point_lerobot.analysis.heatmaps import heatmap_grid
 
-    png = heatmap_grid(checkpoint, TASK, out / "heatmaps.png")
+    png = heatmap_grid(checkpoint, TASK, out / "heatmaps.png", view="allo")  # collected in the default view
     print(f"  done in {time.perf_counter() - t:.0f} s")
 
     last = LEROBOT_EVAL_SEED + args.eval_episodes - 1

@@ -18,7 +18,7 @@ from lerobot.policies.factory import make_pre_post_processors
 from lerobot.utils.constants import ACTION, OBS_IMAGE, OBS_STATE
 from lerobot_policy_point_bc import PointBCConfig, PointBCPolicy
 
-from point_lerobot.analysis import figure4, mine, position_probe
+from point_lerobot.analysis import figure4, heatmaps, mine, position_probe
 from point_lerobot.analysis.checkpoint import load_policy
 from point_lerobot.analysis.heatmaps import heatmap_grid
 from point_lerobot.analysis.rollouts import (
@@ -134,8 +134,12 @@ def test_observation_spec_follows_the_checkpoints_image_features():
             robot_state_feature=PolicyFeature(FeatureType.STATE, (4,)),
         )
 
-    assert observation_spec(config(OBS_IMAGE, size=96)) == ObservationSpec(96, "allo", {OBS_IMAGE: None})
+    assert observation_spec(config(OBS_IMAGE, size=96), "allo") == ObservationSpec(
+        96, "allo", {OBS_IMAGE: None}
+    )
     assert observation_spec(config(OBS_IMAGE), "ego").view == "ego"
+    with pytest.raises(ValueError, match="does not record its camera: pass --view allo or --view ego"):
+        observation_spec(config(OBS_IMAGE))  # an ego model probed on allo frames would be silently wrong
     both = observation_spec(config("observation.images.allo", "observation.images.ego"))
     assert both.view == "both" and both.cameras["observation.images.ego"] == "ego"
     with pytest.raises(ValueError, match="must be observation.image or"):
@@ -147,7 +151,7 @@ def test_observation_spec_follows_the_checkpoints_image_features():
 def test_frames_hold_the_models_features_and_the_expert_actions(checkpoints):
     policy, preprocessor = load_policy(checkpoints["point"])
     seeds = [VALIDATION.start, VALIDATION.start + 1]
-    frames = collect_frames(policy, preprocessor, TASK, seeds, progress=False)
+    frames = collect_frames(policy, preprocessor, TASK, seeds, "allo", progress=False)
     features = frames.features[OBS_IMAGE]
     assert features.shape == (frames.num_frames, 256) and frames.num_frames > 20
     assert set(np.unique(frames.episodes)) == {0, 1}
@@ -170,7 +174,7 @@ def test_stacked_frames_are_what_select_action_stacks_in_an_episode():
     preprocessor, _ = make_pre_post_processors(
         config, dataset_stats={OBS_STATE: {"mean": torch.zeros(4), "std": torch.ones(4)}}
     )
-    episode = next(expert_episodes(TASK, [VALIDATION.start], observation_spec(config)))
+    episode = next(expert_episodes(TASK, [VALIDATION.start], observation_spec(config, "allo")))
     features, actions = encode(policy, model_batch(preprocessor, episode.observations))
     assert features[OBS_IMAGE].shape == (len(episode.observations), 256)
     policy.reset()
@@ -190,7 +194,7 @@ def run_json(main, argv: list[str], capsys) -> dict:
 def test_position_probe_reports_r2_of_every_object(checkpoints, tmp_path, capsys):
     out = tmp_path / "probe.json"
     argv = [str(checkpoints["point"]), "--task", TASK, "--episodes", "10", "--out", str(out)]
-    result = run_json(position_probe.main, argv, capsys)
+    result = run_json(position_probe.main, argv + ["--view", "allo"], capsys)
     assert json.loads(out.read_text()) == result and result["episodes"] == 10
     objects = result["r2"][OBS_IMAGE]
     assert set(objects) == {"robot", "goal", "target_0", "distractor_0"}
@@ -208,7 +212,17 @@ def test_position_probe_reports_r2_of_every_object(checkpoints, tmp_path, capsys
 
 @pytest.mark.parametrize("target", ["target", "robot", "goal", "distractor"])
 def test_mine_reports_bits_for_each_object(checkpoints, capsys, target):
-    argv = [str(checkpoints["point"]), "--episodes", "5", "--object", target, "--steps", "40"]
+    argv = [
+        str(checkpoints["point"]),
+        "--episodes",
+        "5",
+        "--object",
+        target,
+        "--steps",
+        "40",
+        "--view",
+        "allo",
+    ]
     result = run_json(mine.main, argv + ["--batch-size", "64", "--hidden", "32"], capsys)
     assert result["object"] == target and result["camera"] == OBS_IMAGE
     assert np.isfinite(result["bits"]) and result["bits"] == pytest.approx(result["nats"] / np.log(2))
@@ -218,6 +232,7 @@ def test_mine_reports_bits_for_each_object(checkpoints, capsys, target):
 def test_figure4_draws_both_models_on_the_same_frames(checkpoints, tmp_path, capsys):
     out = tmp_path / "fig4.png"
     argv = [str(checkpoints["dropout"]), str(checkpoints["point"]), "--episodes", "2", "--out", str(out)]
+    argv += ["--view", "allo"]
     assert run_command(figure4.main, argv) == 0
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and str(out) in capsys.readouterr().out
     assert figure4.frame_times(30, 3) == [0, 14, 29] and figure4.frame_times(1, 2) == [0]
@@ -237,14 +252,25 @@ def test_figure4_draws_both_models_on_the_same_frames(checkpoints, tmp_path, cap
 )
 def test_bad_input_is_one_clear_line(checkpoints, capsys, argv, message):
     argv = [a.format(ckpt=checkpoints["point"]) for a in argv]
+    if "--view" not in argv:
+        argv += ["--view", "allo"]  # the checkpoint's camera, so that each case fails on its own fault
     assert run_command(mine.main, argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert message in err[-1] and err[-1].startswith("error: ")
 
 
+@pytest.mark.parametrize("command", [position_probe, mine, figure4, heatmaps])
+def test_a_one_image_checkpoint_needs_its_camera_named(checkpoints, capsys, command):
+    """The checkpoint does not record its camera: a guess would probe an ego model on allo frames."""
+    argv = [str(checkpoints["point"])] + ([str(checkpoints["dropout"])] if command is figure4 else [])
+    assert run_command(command.main, argv + ["--episodes", "2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("error: ") and "does not record its camera: pass --view allo or" in err[-1]
+
+
 def test_the_commands_run_as_modules(checkpoints, tmp_path):
     out = tmp_path / "probe.json"
-    argv = [str(checkpoints["point"]), "--episodes", "3", "--out", str(out)]
+    argv = [str(checkpoints["point"]), "--episodes", "3", "--view", "allo", "--out", str(out)]
     done = subprocess.run(
         [sys.executable, "-m", "point_lerobot.analysis.position_probe", *argv],
         capture_output=True,
@@ -256,7 +282,9 @@ def test_the_commands_run_as_modules(checkpoints, tmp_path):
 
 
 def test_heatmaps_follow_the_checkpoints_image_size(checkpoints, tmp_path):
-    out = heatmap_grid(checkpoints["point"], TASK, tmp_path / "heatmaps.png", episodes=1, frames=2)
+    out = heatmap_grid(
+        checkpoints["point"], TASK, tmp_path / "heatmaps.png", episodes=1, frames=2, view="allo"
+    )
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -287,7 +315,17 @@ def test_probe_and_mine_read_a_checkpoint_written_by_lerobot_train(scripted_run,
     model = tmp_path / "train" / "checkpoints" / "last" / "pretrained_model"
     for module, extra in [("position_probe", []), ("mine", ["--object", "target", "--steps", "50"])]:
         done = subprocess.run(
-            [sys.executable, "-m", f"point_lerobot.analysis.{module}", str(model), "--episodes", "5", *extra],
+            [
+                sys.executable,
+                "-m",
+                f"point_lerobot.analysis.{module}",
+                str(model),
+                "--episodes",
+                "5",
+                "--view",
+                "allo",
+                *extra,
+            ],
             capture_output=True,
             text=True,
             env=env,

@@ -2,7 +2,7 @@
 same MR-T1D frames, one PNG. The scripted expert plays validation layouts, so both models are shown
 identical frames whatever either would have done; each map explains that model's own argmax.
 
-    python -m point_lerobot.analysis.figure4 DROPOUT_CKPT POINT_CKPT --task MR-T1D-v0 --out fig4.png
+    python -m point_lerobot.analysis.figure4 DROPOUT_CKPT POINT_CKPT --task MR-T1D-v0 --view ego --out fig4.png
 """
 
 import argparse
@@ -111,7 +111,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--episodes", type=int, default=3, help="layouts shown")
     parser.add_argument("--frames-per-episode", type=int, default=2)
     parser.add_argument("--seeds-from", type=int, default=VALIDATION.start, help="first layout seed")
-    parser.add_argument("--view", choices=VIEWS, default=None, help="camera of one-image checkpoints")
+    parser.add_argument(
+        "--view", choices=VIEWS, default=None, help="camera of one-image checkpoints (required)"
+    )
     parser.add_argument("--device", default=None)
     args = parser.parse_args(argv)
     for name in ("episodes", "frames_per_episode"):

@@ -3,7 +3,8 @@
 The checkpoint is loaded through LeRobot's own factory (the policy is found by its registered type), and
 the maps come from the policy's own batched GradCAM++, so the figure shows what the regularizer sees.
 
-Usage: python -m point_lerobot.analysis.heatmaps CHECKPOINT/pretrained_model --task MR-T1-v0 --out x.png
+Usage: python -m point_lerobot.analysis.heatmaps CHECKPOINT/pretrained_model --task MR-T1-v0 --view allo \
+    --out x.png
 """
 
 import argparse
@@ -15,16 +16,18 @@ import torch
 
 from point_lerobot.analysis.checkpoint import load_policy
 from point_lerobot.analysis.overlays import gradcam_maps, overlay, plt, save_figure
-from point_lerobot.analysis.rollouts import encoder_inputs, observation_spec
+from point_lerobot.analysis.rollouts import VIEWS, encoder_inputs, observation_spec, run_command
 from point_lerobot.envs.magical.tasks import NAMESPACE
 from point_lerobot.seeds import LEROBOT_EVAL_SEED
 
 
-def rollout_maps(policy, preprocessor, task: str, seed: int, times: list[int]) -> list[tuple]:
+def rollout_maps(
+    policy, preprocessor, task: str, seed: int, times: list[int], view: str | None = None
+) -> list[tuple]:
     """Runs the policy on one layout; at the chosen steps keeps (render, map, action)."""
     from lerobot.envs.utils import preprocess_observation
 
-    env = gym.make(f"{NAMESPACE}/{task}", **observation_spec(policy.config).env_kwargs)
+    env = gym.make(f"{NAMESPACE}/{task}", **observation_spec(policy.config, view).env_kwargs)
     obs, _ = env.reset(seed=seed)
     policy.reset()
     key = policy.model.image_keys[0]
@@ -45,14 +48,20 @@ def rollout_maps(policy, preprocessor, task: str, seed: int, times: list[int]) -
 
 
 def heatmap_grid(
-    checkpoint: str | Path, task: str, out: str | Path, episodes: int = 3, frames: int = 4
+    checkpoint: str | Path,
+    task: str,
+    out: str | Path,
+    episodes: int = 3,
+    frames: int = 4,
+    view: str | None = None,
 ) -> Path:
-    """A PNG with one row per evaluation layout and one column per time step."""
+    """A PNG with one row per evaluation layout and one column per time step; `view` as in
+    rollouts.observation_spec (required for a one-image checkpoint)."""
     policy, preprocessor = load_policy(checkpoint)
     times = [int(t) for t in np.linspace(0, 24, frames)]
     fig, axes = plt.subplots(episodes, frames, figsize=(2.6 * frames, 2.8 * episodes), squeeze=False)
     for row in range(episodes):
-        cells = rollout_maps(policy, preprocessor, task, LEROBOT_EVAL_SEED + row, times)
+        cells = rollout_maps(policy, preprocessor, task, LEROBOT_EVAL_SEED + row, times, view)
         for col, ax in enumerate(axes[row]):
             ax.axis("off")
             if col < len(cells):
@@ -64,7 +73,7 @@ def heatmap_grid(
     return save_figure(fig, out)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
@@ -72,9 +81,10 @@ def main() -> None:
     parser.add_argument("--task", default="MR-T1-v0")
     parser.add_argument("--out", default="heatmaps.png")
     parser.add_argument("--episodes", type=int, default=3)
-    args = parser.parse_args()
-    print(f"wrote {heatmap_grid(args.checkpoint, args.task, args.out, args.episodes)}")
+    parser.add_argument("--view", choices=VIEWS, default=None, help="camera of a one-image checkpoint")
+    args = parser.parse_args(argv)
+    print(f"wrote {heatmap_grid(args.checkpoint, args.task, args.out, args.episodes, view=args.view)}")
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(run_command(main))

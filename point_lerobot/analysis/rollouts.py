@@ -61,8 +61,9 @@ def check_point_bc(config) -> None:
 
 
 def observation_spec(config, view: str | None = None) -> ObservationSpec:
-    """Image size and view from the checkpoint's image features; `view` picks the camera of a checkpoint
-    with one unnamed image (`observation.image`), which the checkpoint does not record (default allo)."""
+    """Image size and view from the checkpoint's image features; `view` names the camera of a checkpoint
+    with one unnamed image (`observation.image`), which neither the checkpoint nor its dataset records:
+    guessing it would probe an egocentric model on allocentric frames without a word."""
     keys = list(config.image_features)
     shapes = {tuple(config.image_features[key].shape) for key in keys}
     if len(shapes) != 1 or len(next(iter(shapes))) != 3:
@@ -76,7 +77,12 @@ def observation_spec(config, view: str | None = None) -> ObservationSpec:
     if view is not None and view not in VIEWS:
         raise ValueError(f"`view` must be one of {list(VIEWS)}. Got {view!r}.")
     if keys == [IMAGE_KEY]:
-        return ObservationSpec(height, view or "allo", {IMAGE_KEY: None})
+        if view is None:
+            raise ValueError(
+                f"the checkpoint reads one image ({IMAGE_KEY}) and does not record its camera: pass "
+                "--view allo or --view ego, the view its dataset was collected with"
+            )
+        return ObservationSpec(height, view, {IMAGE_KEY: None})
     cameras = {key: key.removeprefix(CAMERA_PREFIX) for key in keys}
     if not all(key.startswith(CAMERA_PREFIX) and cam in VIEWS for key, cam in cameras.items()):
         raise ValueError(
@@ -341,7 +347,7 @@ def add_frame_arguments(parser: argparse.ArgumentParser, episodes: int) -> None:
     parser.add_argument("checkpoint", type=Path, help="a pretrained_model folder of a point_bc policy")
     parser.add_argument("--task", default="MR-T1D-v0", help="a MatchRegion task, e.g. MR-T1D-v0")
     parser.add_argument(
-        "--view", choices=VIEWS, default=None, help="camera of a one-image checkpoint (default allo)"
+        "--view", choices=VIEWS, default=None, help="camera of a one-image checkpoint (required for one)"
     )
     parser.add_argument("--episodes", type=int, default=episodes, help="expert episodes (layouts)")
     parser.add_argument(
