@@ -108,12 +108,12 @@ def test_a_missing_grid_names_the_shipped_ones(tmp_path):
 
 def test_shipped_grids_expand_into_the_cells_of_the_issue():
     shipped = ["act-vs-point", "cpu-small", "cpu-small-allo", "data-size", "distractors", "fidelity"]
-    shipped += ["levers", "smoke", "table1"]
+    shipped += ["levers", "point-control", "smoke", "table1"]
     assert shipped_grids() == shipped
     counts = {name: len(load(name).cells) for name in shipped_grids()}
     assert counts == {
         "smoke": 2, "cpu-small": 24, "cpu-small-allo": 12, "table1": 120, "distractors": 9,
-        "data-size": 36, "fidelity": 8, "levers": 33, "act-vs-point": 3,
+        "data-size": 36, "fidelity": 8, "levers": 33, "act-vs-point": 3, "point-control": 6,
     }  # fmt: skip
     act = load("act-vs-point")
     assert [(c.policy, c.regularizer.tag) for c in act.cells] == [
@@ -127,6 +127,8 @@ def test_shipped_grids_expand_into_the_cells_of_the_issue():
     distractors = load("distractors").cells[0]  # trained with 1 distractor: `test` is that count
     evals = [(s.name, s.n_distractors) for s in distractors.evals]
     assert evals == [("test", None), ("test_d0", 0), ("test_d2", 2), ("test_d3", 3)]
+    control = load("point-control")  # the study's MR-T1D demos, layout for layout
+    assert control.datasets[0] == next(d for d in load("cpu-small").datasets if d.task == "MR-T1D-v0")
     study = {c.dataset.task: [s.name for s in c.evals] for c in load("cpu-small").cells}
     assert study == {  # Figure 5 on the study's own MR-T1D cells
         "MR-T1-v0": ["test", "training"], "MR-T1D-v0": ["test", "test_d0", "test_d2", "test_d3", "training"]
