@@ -2,7 +2,8 @@
 same MR-T1D frames, one PNG. The scripted expert plays validation layouts, so both models are shown
 identical frames whatever either would have done; each map explains that model's own argmax.
 
-    python -m point_lerobot.analysis.figure4 DROPOUT_CKPT POINT_CKPT --task MR-T1D-v0 --view ego --out fig4.png
+    python -m point_lerobot.analysis.figure4 DROPOUT_CKPT POINT_CKPT --task MR-T1D-v0 --view ego
+        --out fig4.png
 """
 
 import argparse

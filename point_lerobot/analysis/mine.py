@@ -3,7 +3,8 @@ information between an object's true position and a checkpoint's encoder feature
 of how much position POINT removes (it reports 1.1-1.3 bits with POINT against 2.8-3.2 with dropout).
 The position is the one the camera shows: arena coordinates, or the robot's frame for the egocentric view.
 
-    python -m point_lerobot.analysis.mine CHECKPOINT --task MR-T1D-v0 --view ego --object target [--camera KEY]
+    python -m point_lerobot.analysis.mine CHECKPOINT --task MR-T1D-v0 --view ego --object target
+        [--camera KEY]
 
 The Donsker-Varadhan bound I(X;Z) >= E_joint[T] - log E_marginal[e^T] is maximised over an MLP T on
 concat(x, z), the marginal pairs made by shuffling z within the batch, the gradient of the log term's

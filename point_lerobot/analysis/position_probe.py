@@ -5,7 +5,8 @@ the BC accuracy (reported on the same frames) stays. Positions are those the cam
 coordinates for the fixed camera, the robot's frame for the egocentric one (which turns with the robot;
 its R^2 of arena positions is reported beside).
 
-    python -m point_lerobot.analysis.position_probe CHECKPOINT --task MR-T1D-v0 --view ego [--episodes 100] [--out F]
+    python -m point_lerobot.analysis.position_probe CHECKPOINT --task MR-T1D-v0 --view ego
+        [--episodes 100] [--out F]
 
 Frames come from the scripted expert on validation layouts (`rollouts.py`); the split holds out whole
 episodes; features are standardised and the ridge strength is chosen per coordinate by cross-validation
