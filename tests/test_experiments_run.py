@@ -5,6 +5,7 @@ ACT beside point_bc on one one-hot dataset (slow)."""
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -171,3 +172,30 @@ def test_act_beside_point_bc_end_to_end(tmp_path):
     report = experiments("report", out)
     assert report.returncode == 0, report.stderr
     assert "| task | demos | Vanilla | ACT |" in (out / "table.md").read_text()
+
+
+def test_a_cell_whose_folder_was_lost_is_retrained_to_the_same_model_or_refused(tmp_path):
+    out = tmp_path / "out"
+    one_cell = TINY.replace(', { name = "dropout", overrides = { dropout_p = 1.5 } }', "")
+    grid = write_grid(tmp_path / "tiny.toml", one_cell)
+    assert experiments("run", grid, "--out", out).returncode == 0
+    cell = "MR-T1-v0_n3_dart0.1_allo64_none_s0"
+
+    # a new session: the cell's checkpoints are gone, its rows are kept, and it gets one more evaluation
+    shutil.rmtree(out / "cells")
+    write_grid(grid, one_cell + "distractors = [0, 1]\n")
+    again = experiments("run", grid, "--out", out)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert [r["setting"] for r in rows(out)] == ["test", "training", "test_d1"]
+    assert len({(r["train_acc"], r["checkpoint_step"]) for r in rows(out)}) == 1
+
+    # rows of another model (here: another training accuracy) are never extended by this one's
+    lines = rows(out)
+    for line in lines:
+        line["train_acc"] = 0.5
+    (out / "results.jsonl").write_text("".join(json.dumps(line) + "\n" for line in lines))
+    write_grid(grid, one_cell + "distractors = [0, 1, 2]\n")
+    refused = experiments("run", grid, "--out", out)
+    assert refused.returncode == 1
+    assert f"error: cell {cell}: its model is not the one its recorded rows" in refused.stderr
+    assert "train_acc 0.5 ->" in refused.stderr and len(rows(out)) == 3

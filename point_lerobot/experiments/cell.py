@@ -134,7 +134,8 @@ class CellRun:
         the end line: Ray may drop a worker's last lines when the run ends)."""
         cell = self.cell
         self.dir.mkdir(parents=True, exist_ok=True)
-        done = results.done_settings(self.out, cell.id)
+        earlier = [r for r in results.read(self.out) if r.get("cell") == cell.id]
+        done = {r["setting"] for r in earlier}
         todo = [s for s in cell.evals if s.name not in done]
         if not todo:
             return []
@@ -149,6 +150,7 @@ class CellRun:
         accuracy, disc_accuracy = results.training_accuracies(train_log)
         disc_curve = results.disc_acc_curve(train_log, cell.train.steps, cell.train.log_freq)
         validation = self.validation_curve()
+        self.check_same_model(earlier, step, accuracy, validation)
         written = []
         for setting in todo:
             metrics, eval_s = self.evaluate(checkpoint, device, setting)
@@ -158,6 +160,24 @@ class CellRun:
             results.append(self.out, row)
             written.append(row)
         return written
+
+    def check_same_model(
+        self, earlier: list[dict], step: int, accuracy: float | None, validation: dict | None
+    ) -> None:
+        """A cell's later evaluations must be of the model its recorded rows came from. When its folder was
+        lost and it was trained again (deterministic on one machine), the training accuracy, the chosen
+        step and the validation scores must come back to the digit; otherwise its rows would mix models."""
+        if not earlier:
+            return
+        new = {"checkpoint_step": step, "train_acc": accuracy, "validation": validation}
+        old = {key: earlier[-1][key] for key in new if key in earlier[-1]}
+        if any(old[k] != new[k] for k in old):
+            differs = ", ".join(f"{k} {old[k]!r} -> {new[k]!r}" for k in old if old[k] != new[k])
+            raise CellError(
+                f"cell {self.cell.id}: its model is not the one its recorded rows in "
+                f"{self.out / results.RESULTS} came from ({differs}); its new evaluations would mix two "
+                "models: move those rows out of that file to run the cell whole again"
+            )
 
     def train(self, device: str) -> float:
         fresh = commands.train_command(self.cell, self.root, self.train_dir, device)

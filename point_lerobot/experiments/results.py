@@ -46,10 +46,6 @@ def read(out: Path, name: str = RESULTS) -> list[dict]:
     return rows
 
 
-def done_settings(out: Path, cell_id: str) -> set[str]:
-    return {r["setting"] for r in read(out) if r.get("cell") == cell_id}
-
-
 def training_accuracies(train_log: str) -> tuple[float | None, float | None]:
     """(frame accuracy, discriminator accuracy) at the end of training: the mean over the last
     LAST_LOG_LINES log lines that carry each (`acc:` and `disc_acc:` from the policy's loss dict; D's
