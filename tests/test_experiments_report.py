@@ -116,6 +116,12 @@ def test_validation_scores_are_reported_per_step_and_views_get_their_own_rows(tm
     assert "| MR-T1-v0 (allo) | 50 | 0.10" in table and "| MR-T1-v0 (ego) | 50 | 0.70" in table
     assert "| MR-T1-v0 | 50 | ego | none | 0,1 | 0.40 | 10: 0.20, 20: 0.40 |" in table
 
+    # an extra evaluation that only seed 0 has so far (more distractors) leaves every seed's curve counted
+    extra = dict(rows[1], setting="test_d2", n_distractors=2)
+    write(tmp_path, [*rows, extra])
+    write_report(tmp_path)
+    assert "| MR-T1-v0 | 50 | ego | none | 0,1 | 0.40 |" in (tmp_path / "table.md").read_text()
+
 
 def test_lerobot_policies_get_their_own_column(tmp_path):
     rows = [row(cell="none"), row(cell="point", regularizer="point", label="point", mean_score=0.5)]

@@ -222,9 +222,14 @@ def diagnostics_markdown(lines: list[dict]) -> list[str]:
 def validation_markdown(gs: list[Group]) -> list[str]:
     """Mean validation score over seeds at each saved step, for cells whose checkpoint was chosen on
     validation layouts: the only scores on which a setting (view, stack, lambda, loss) may be chosen."""
-    chosen = [g for g in gs if g.layouts == "test" and all(r.get("validation") for r in g.rows)]
-    chosen = list({(g.task, g.demos, g.view, g.label): g for g in chosen}.values())  # one per cell group
-    if not chosen:
+    cells: dict[tuple, dict[str, dict]] = defaultdict(dict)  # one row per cell: every setting has its curve
+    names: dict[tuple, str] = {}
+    for g in gs:
+        if g.layouts == "test" and all(r.get("validation") for r in g.rows):
+            key = (g.task, g.demos, g.view, g.label)
+            names[key] = g.name
+            cells[key].update({r["cell"]: r for r in g.rows})
+    if not cells:
         return []
     lines = [
         "",
@@ -236,15 +241,15 @@ def validation_markdown(gs: list[Group]) -> list[str]:
         "| task | demos | view | regularizer or policy | seeds | chosen | by step |",
         "|---|---|---|---|---|---|---|",
     ]
-    for g in chosen:
-        steps = sorted({int(step) for r in g.rows for step in r["validation"]})
-        by_step = [
-            sum(r["validation"][str(step)]["mean_score"] for r in g.rows) / len(g.rows) for step in steps
-        ]
-        kept = sum(r["validation"][str(r["checkpoint_step"])]["mean_score"] for r in g.rows) / len(g.rows)
+    for key, by_cell in cells.items():
+        rows = sorted(by_cell.values(), key=lambda r: r["seed"])
+        steps = sorted({int(step) for r in rows for step in r["validation"]})
+        by_step = [sum(r["validation"][str(step)]["mean_score"] for r in rows) / len(rows) for step in steps]
+        kept = sum(r["validation"][str(r["checkpoint_step"])]["mean_score"] for r in rows) / len(rows)
         curve = ", ".join(f"{step}: {v:.2f}" for step, v in zip(steps, by_step, strict=True))
-        seeds = ",".join(map(str, g.seeds))
-        lines.append(f"| {g.task} | {g.demos} | {g.view} | {g.name} | {seeds} | {kept:.2f} | {curve} |")
+        seeds = ",".join(str(r["seed"]) for r in rows)
+        task, demos, view, _ = key
+        lines.append(f"| {task} | {demos} | {view} | {names[key]} | {seeds} | {kept:.2f} | {curve} |")
     return lines
 
 
