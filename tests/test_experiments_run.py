@@ -1,8 +1,8 @@
 """`run` end to end through the real commands: a tiny grid in the fast suite (a failed cell is named with
 its log, a finished cell is never rerun, a finished folder does nothing, a cell whose folder was lost
-is retrained to the same model or refused); the shipped smoke grid on the
-local backend and on a local Ray with 2 CPUs, a run killed during training that resumes, and LeRobot's
-ACT beside point_bc on one one-hot dataset (slow)."""
+is retrained to the same model or refused); the shipped smoke grid on the local backend and on a local
+Ray with 2 CPUs, a run killed during training that resumes, and LeRobot's ACT beside point_bc on one
+one-hot dataset (slow)."""
 
 import json
 import os
