@@ -75,9 +75,13 @@ def test_discriminator_curves_are_drawn_for_the_cells_that_have_them(tmp_path):
     rows = [row(cell="none"), row(cell="p0", regularizer="point", label="point", disc_acc_curve=curve)]
     rows.append(row(cell="p0", setting="training", layouts="training", regularizer="point", label="point",
                     disc_acc_curve=curve))  # fmt: skip
+    rows.append(row(grid="control", cell="p0_lambda0", regularizer="point", label="point-point_lambda=0.0",
+                    disc_acc_curve=curve))  # fmt: skip
     write(tmp_path, rows)
     assert [p.name for p in write_report(tmp_path)][-1] == "disc_acc.png"
     assert (tmp_path / "disc_acc.png").stat().st_size > 5_000
+    # one folder may hold two grids' lines (lambda 1 from one grid, its lambda 0 control from another)
+    assert (tmp_path / "table.md").read_text().startswith("# Grid 'g + control': results")
 
 
 def test_diagnostics_are_averaged_over_seeds_for_each_checkpoint_kind(tmp_path):

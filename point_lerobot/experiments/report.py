@@ -125,9 +125,14 @@ def _paper(g: Group, default_distractors: dict[str, int]) -> float | None:
     return PAPER_TABLE1.get(g.task, {}).get(g.regularizer)
 
 
+def grid_names(rows: list[dict]) -> str:
+    """`cpu-small + point-control`: a folder may hold several grids' lines, to compare them in one table."""
+    return " + ".join(dict.fromkeys(r["grid"] for r in rows))
+
+
 def table_markdown(rows: list[dict], out: Path) -> str:
     gs = groups(rows)
-    grid = rows[0]["grid"]
+    grid = grid_names(rows)
     default_distractors = {
         r["task"]: r["n_distractors"] for r in rows if r["setting"] in ("test", "training")
     }
@@ -301,7 +306,7 @@ def bar_chart(rows: list[dict], path: Path, setting: str) -> Path:
     ax.set_ylabel("mean score (held-out layouts)")
     ax.set_ylim(0, 1)
     ax.set_title(
-        f"{rows[0]['grid']}: {setting}\n(error bars: 95% interval; dashes: the paper's Table 1)", fontsize=9
+        f"{grid_names(rows)}: {setting}\n(error bars: 95% interval; dashes: the paper's Table 1)", fontsize=9
     )
     ax.legend(fontsize=8, ncol=2)
     fig.tight_layout()
@@ -362,7 +367,7 @@ def disc_curve_figure(rows: list[dict], path: Path) -> Path | None:
     ax.set_xlabel("training step")
     ax.set_ylabel("discriminator accuracy")
     ax.set_ylim(0.4, 1.0)
-    ax.set_title(f"{rows[0]['grid']}: D's accuracy during training (one line per seed)", fontsize=9)
+    ax.set_title(f"{grid_names(rows)}: D's accuracy during training (one line per seed)", fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
