@@ -212,17 +212,8 @@ def test_position_probe_reports_r2_of_every_object(checkpoints, tmp_path, capsys
 
 @pytest.mark.parametrize("target", ["target", "robot", "goal", "distractor"])
 def test_mine_reports_bits_for_each_object(checkpoints, capsys, target):
-    argv = [
-        str(checkpoints["point"]),
-        "--episodes",
-        "5",
-        "--object",
-        target,
-        "--steps",
-        "40",
-        "--view",
-        "allo",
-    ]
+    argv = [str(checkpoints["point"]), "--episodes", "5", "--object", target, "--steps", "40"]
+    argv += ["--view", "allo"]
     result = run_json(mine.main, argv + ["--batch-size", "64", "--hidden", "32"], capsys)
     assert result["object"] == target and result["camera"] == OBS_IMAGE
     assert np.isfinite(result["bits"]) and result["bits"] == pytest.approx(result["nats"] / np.log(2))
@@ -315,17 +306,8 @@ def test_probe_and_mine_read_a_checkpoint_written_by_lerobot_train(scripted_run,
     model = tmp_path / "train" / "checkpoints" / "last" / "pretrained_model"
     for module, extra in [("position_probe", []), ("mine", ["--object", "target", "--steps", "50"])]:
         done = subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                f"point_lerobot.analysis.{module}",
-                str(model),
-                "--episodes",
-                "5",
-                "--view",
-                "allo",
-                *extra,
-            ],
+            [sys.executable, "-m", f"point_lerobot.analysis.{module}", str(model), "--episodes", "5"]
+            + ["--view", "allo", *extra],
             capture_output=True,
             text=True,
             env=env,

@@ -228,12 +228,9 @@ def validation_markdown(gs: list[Group]) -> list[str]:
     """Mean validation score over seeds at each saved step, for cells whose checkpoint was chosen on
     validation layouts: the only scores on which a setting (view, stack, lambda, loss) may be chosen."""
     cells: dict[tuple, dict[str, dict]] = defaultdict(dict)  # one row per cell: every setting has its curve
-    names: dict[tuple, str] = {}
     for g in gs:
         if g.layouts == "test" and all(r.get("validation") for r in g.rows):
-            key = (g.task, g.demos, g.view, g.label)
-            names[key] = g.name
-            cells[key].update({r["cell"]: r for r in g.rows})
+            cells[(g.task, g.demos, g.view, g.label, g.name)].update({r["cell"]: r for r in g.rows})
     if not cells:
         return []
     lines = [
@@ -253,8 +250,8 @@ def validation_markdown(gs: list[Group]) -> list[str]:
         kept = sum(r["validation"][str(r["checkpoint_step"])]["mean_score"] for r in rows) / len(rows)
         curve = ", ".join(f"{step}: {v:.2f}" for step, v in zip(steps, by_step, strict=True))
         seeds = ",".join(str(r["seed"]) for r in rows)
-        task, demos, view, _ = key
-        lines.append(f"| {task} | {demos} | {view} | {names[key]} | {seeds} | {kept:.2f} | {curve} |")
+        task, demos, view, _, name = key
+        lines.append(f"| {task} | {demos} | {view} | {name} | {seeds} | {kept:.2f} | {curve} |")
     return lines
 
 
