@@ -127,6 +127,12 @@ def test_validation_scores_are_reported_per_step_and_views_get_their_own_rows(tm
     assert "| MR-T1-v0 | 50 | ego | none | 0,1 | 0.40 |" in (tmp_path / "table.md").read_text()
 
 
+def test_every_group_lists_the_chosen_steps_in_the_seeds_order(tmp_path):
+    write(tmp_path, [row(cell="s1", seed=1, checkpoint_step=30), row(cell="s0", seed=0, checkpoint_step=10)])
+    write_report(tmp_path)
+    assert "| 0,1 | 200 | 0.00 | 0.00 | 0.00 | 0.900 | - | 10,30 |" in (tmp_path / "table.md").read_text()
+
+
 def test_lerobot_policies_get_their_own_column(tmp_path):
     rows = [row(cell="none"), row(cell="point", regularizer="point", label="point", mean_score=0.5)]
     act = {"policy": "act", "regularizer": None, "train_acc": None}

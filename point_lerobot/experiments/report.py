@@ -194,7 +194,8 @@ def table_markdown(rows: list[dict], out: Path) -> str:
         fields = [g.task, g.demos, g.view, g.name, g.setting, ",".join(map(str, g.seeds))]
         fields += [sum(r["n_episodes"] for r in g.rows), _fmt(g.mean("success")), _fmt(g.mean(METRIC))]
         fields += [_fmt(g.mean("mean_progress")), _fmt(g.mean("train_acc"), 3), _fmt(g.mean("disc_acc"), 3)]
-        fields += [",".join(str(r["checkpoint_step"]) for r in g.rows), _fmt(g.mean("train_s"), 0)]
+        steps = [r["checkpoint_step"] for r in sorted(g.rows, key=lambda r: r["seed"])]  # in the seeds' order
+        fields += [",".join(map(str, steps)), _fmt(g.mean("train_s"), 0)]
         fields += [_fmt(g.mean("eval_s"), 0), g.rows[0]["device_name"]]
         lines.append("| " + " | ".join(map(str, fields)) + " |")
     return "\n".join(lines) + "\n"
