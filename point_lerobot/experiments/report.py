@@ -54,6 +54,7 @@ class Group:
     layouts: str
     n_distractors: int
     rows: list[dict]
+    """In seed order, so every per-seed column lines up with `seeds`."""
 
     @property
     def policy(self) -> str:
@@ -75,7 +76,7 @@ class Group:
 
     @property
     def seeds(self) -> list[int]:
-        return sorted(r["seed"] for r in self.rows)
+        return [r["seed"] for r in self.rows]
 
     def over_seeds(self, metric: str = METRIC) -> Interval | None:
         return t_interval([r[metric] for r in self.rows])
@@ -96,9 +97,10 @@ def groups(rows: list[dict]) -> list[Group]:
         key = (r["task"], r["demos"], r["noise"], r["view"], r["image_size"], r["label"], r["setting"])
         by_key[key].append(r)
     return [
-        Group(k[0], k[1], k[3], k[5], v[0]["regularizer"], k[6], v[0]["layouts"], v[0]["n_distractors"], v)
+        Group(k[0], k[1], k[3], k[5], v[0]["regularizer"], k[6], v[0]["layouts"], v[0]["n_distractors"],
+              sorted(v, key=lambda r: r["seed"]))
         for k, v in by_key.items()
-    ]
+    ]  # fmt: skip
 
 
 def _label_order(labels: set[str], method_of: dict[str, str]) -> list[str]:
@@ -194,8 +196,7 @@ def table_markdown(rows: list[dict], out: Path) -> str:
         fields = [g.task, g.demos, g.view, g.name, g.setting, ",".join(map(str, g.seeds))]
         fields += [sum(r["n_episodes"] for r in g.rows), _fmt(g.mean("success")), _fmt(g.mean(METRIC))]
         fields += [_fmt(g.mean("mean_progress")), _fmt(g.mean("train_acc"), 3), _fmt(g.mean("disc_acc"), 3)]
-        steps = [r["checkpoint_step"] for r in sorted(g.rows, key=lambda r: r["seed"])]  # in the seeds' order
-        fields += [",".join(map(str, steps)), _fmt(g.mean("train_s"), 0)]
+        fields += [",".join(str(r["checkpoint_step"]) for r in g.rows), _fmt(g.mean("train_s"), 0)]
         fields += [_fmt(g.mean("eval_s"), 0), g.rows[0]["device_name"]]
         lines.append("| " + " | ".join(map(str, fields)) + " |")
     return "\n".join(lines) + "\n"
