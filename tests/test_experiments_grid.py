@@ -260,3 +260,25 @@ def test_first_puts_the_chosen_cells_ahead_and_keeps_every_cell():
         *(f"MR-T1D-v0_n200_dart0.1_ego64_none_s{s}" for s in range(3)),
     ]
     assert sorted(c.id for c in ordered) == sorted(c.id for c in cells)
+
+
+def test_only_keeps_just_the_matching_cells_in_grid_order():
+    from point_lerobot.experiments.runner import only_cells
+
+    cells = load("cpu-small").cells
+    chosen = only_cells(cells, ["MR-T1-*dropout_s0", "MR-T1-*_none_*"])
+    assert [c.id for c in chosen] == [
+        *(f"MR-T1-v0_n200_dart0.1_ego64_none_s{s}" for s in range(3)),
+        "MR-T1-v0_n200_dart0.1_ego64_dropout_s0",
+    ]
+    assert only_cells(cells, []) == cells
+
+
+@pytest.mark.parametrize("option", ["--first", "--only"])
+def test_a_cell_pattern_that_matches_nothing_is_refused_before_anything_runs(tmp_path, option):
+    out = tmp_path / "out"
+    done = experiments("run", "cpu-small", "--out", out, option, "MR-T9*", timeout=120)
+    assert done.returncode == 2, done.stderr
+    message = f"error: {option} 'MR-T9*' matches no cell of grid 'cpu-small' (see `check`)"
+    assert done.stderr.strip() == message
+    assert not out.exists()

@@ -41,6 +41,13 @@ def parser() -> argparse.ArgumentParser:
         metavar="GLOB",
         help="run the cells whose id matches first (repeatable, in order), e.g. '*_point_*'",
     )
+    r.add_argument(
+        "--only",
+        action="append",
+        default=[],
+        metavar="GLOB",
+        help="run only the cells whose id matches (repeatable), e.g. 'MR-T1-*dropout_s0'",
+    )
     c = sub.add_parser("check", help="check a grid file and list its cells; runs nothing")
     c.add_argument("grid")
     d = sub.add_parser(
@@ -96,13 +103,14 @@ def main(argv: list[str] | None = None) -> int:
         for cell in grid.cells:
             print(f"  {cell.id}: " + ", ".join(s.name for s in cell.evals))
         return 0
-    unmatched = [g for g in getattr(args, "first", []) if not any(fnmatch(c.id, g) for c in grid.cells)]
-    if unmatched:
-        print(
-            f"error: --first {unmatched[0]!r} matches no cell of grid '{grid.name}' (see `check`)",
-            file=sys.stderr,
-        )
-        return EXIT_USAGE
+    for option in ("first", "only"):
+        unmatched = [g for g in getattr(args, option) if not any(fnmatch(c.id, g) for c in grid.cells)]
+        if unmatched:
+            print(
+                f"error: --{option} {unmatched[0]!r} matches no cell of grid '{grid.name}' (see `check`)",
+                file=sys.stderr,
+            )
+            return EXIT_USAGE
     if args.parallel < 1:
         print(f"error: --parallel must be >= 1; got {args.parallel}", file=sys.stderr)
         return EXIT_USAGE
@@ -120,6 +128,7 @@ def main(argv: list[str] | None = None) -> int:
             cpus_per_cell=args.cpus_per_cell,
             gpus_per_cell=args.gpus_per_cell,
             first=args.first,
+            only=args.only,
         )
     except DirectoryBusy as e:
         print(f"error: {e}", file=sys.stderr)

@@ -45,6 +45,13 @@ def pending_cells(grid: Grid, out: Path) -> list:
     return [c for c in grid.cells if not {s.name for s in c.evals} <= done.get(c.id, set())]
 
 
+def only_cells(cells: list, patterns: list[str]) -> list:
+    """The cells matching any of the glob patterns, in grid order; every cell when there are none."""
+    if not patterns:
+        return cells
+    return [c for c in cells if any(fnmatch.fnmatchcase(c.id, p) for p in patterns)]
+
+
 def first_cells(cells: list, patterns: list[str]) -> list:
     """The cells matching the glob patterns first (in pattern order), then the rest in grid order."""
     chosen = []
@@ -63,14 +70,16 @@ def run(
     cpus_per_cell: int | None = None,
     gpus_per_cell: float | None = None,
     first: list[str] | None = None,
+    only: list[str] | None = None,
 ) -> int:
     out = out.resolve()
     out.mkdir(parents=True, exist_ok=True)
     fd = lock(out)
     try:
-        pending = first_cells(pending_cells(grid, out), first or [])
+        pending = first_cells(only_cells(pending_cells(grid, out), only or []), first or [])
         if not pending:
-            print(f"all {len(grid.cells)} cells of grid '{grid.name}' are done in {out}; nothing to run")
+            chosen = f"the {', '.join(only)} cells" if only else f"all {len(grid.cells)} cells"
+            print(f"{chosen} of grid '{grid.name}' are done in {out}; nothing to run")
             return 0
         _keep_grid(grid, out)
         if backend == "ray":
