@@ -145,3 +145,30 @@ def test_lerobot_policies_get_their_own_column(tmp_path):
     assert "| 0.25 [0.18, 0.34] | 0.75 [0.66, 0.82] |" in table  # no paper number beside ACT's
     assert "| MR-T1-v0 | 50 | allo | ACT | test | 0 | 100 | 0.00 | 0.25 | 0.00 | - | - |" in table
     assert (tmp_path / "table.png").is_file()
+
+
+def test_paired_differences_are_taken_seed_by_seed_and_pooled_over_tasks(tmp_path):
+    scores = {  # (task, regularizer): the three seeds' test scores
+        ("MR-T1-v0", "none"): [0.5, 0.6, 0.7], ("MR-T1-v0", "point"): [0.6, 0.6, 0.9],
+        ("MR-T1-v0", "crop"): [0.7, 0.8, 0.9], ("MR-T1D-v0", "none"): [0.4, 0.5, 0.6],
+        ("MR-T1D-v0", "point"): [0.5, 0.5, 0.6],
+    }  # fmt: skip
+    rows = [
+        row(cell=f"{task}_{reg}_s{seed}", task=task, regularizer=reg, label=reg, seed=seed, mean_score=score)
+        for (task, reg), seed_scores in scores.items()
+        for seed, score in enumerate(seed_scores)
+    ]
+    rows.append(row(cell="MR-T1-v0_none_s0", setting="training", layouts="training", mean_score=1.0))
+    write(tmp_path, rows)
+    write_report(tmp_path)
+    paired = (tmp_path / "table.md").read_text().split("## paired")[1].split("\n## ")[0]
+    half = 4.302653 * 0.1 / 3**0.5  # t(0.975, 2) * sd(+0.1, 0.0, +0.2) / sqrt(3)
+    assert (
+        f"| MR-T1-v0 (allo, 50 demos) | test | POINT - Vanilla | 0,1,2 | +0.100, +0.000, +0.200 | +0.100 "
+        f"({0.1 - half:+.3f} to {0.1 + half:+.3f}) |" in paired
+    )
+    assert "| MR-T1-v0 (allo, 50 demos) | test | POINT - Crop | 0,1,2 | -0.100, -0.200, +0.000 |" in paired
+    pooled = "| all | test | POINT - Vanilla | 6 pairs, 2 tasks |"
+    assert f"{pooled} +0.100, +0.000, +0.200, +0.100, +0.000, +0.000 | +0.067 (" in paired
+    assert "Crop - Vanilla | 0,1,2 |" in paired and "| all | test | Crop" not in paired  # one task only
+    assert "| training |" not in paired  # the training layouts are no held-out comparison

@@ -1,5 +1,6 @@
 """`report DIR`: DIR/table.md in the paper's Table 1 layout (mean +- 95% interval over seeds, the pooled
-episode-level interval and the paper's number beside each), a bar chart, and the distractor (Figure 5)
+episode-level interval and the paper's number beside each), the paired differences seed by seed that a
+claim 'A beats B' rests on, a bar chart, and the distractor (Figure 5)
 and data-size (Figure 6) line figures when the grid has those axes."""
 
 from collections import defaultdict
@@ -184,6 +185,7 @@ def table_markdown(rows: list[dict], out: Path) -> str:
                 entries.append(cell_text(found[0]) + note)
             shown = f"{task} ({view})" if len({g.view for g in gs}) > 1 else task
             lines.append(f"| {shown} | {demos} | " + " | ".join(entries) + " |")
+    lines += paired_markdown(gs)
     lines += validation_markdown(gs)
     lines += diagnostics_markdown(results.read(out, DIAGNOSTICS))
     lines += ["", "## Every group", ""]
@@ -200,6 +202,66 @@ def table_markdown(rows: list[dict], out: Path) -> str:
         fields += [_fmt(g.mean("eval_s"), 0), g.rows[0]["device_name"]]
         lines.append("| " + " | ".join(map(str, fields)) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _comparisons(sub: list[Group]) -> list[tuple[Group, Group]]:
+    """(A, B) pairs to subtract: every method against vanilla, and POINT against every other baseline."""
+    by_method = {g.label: g for g in sub}
+    vanilla = by_method.get("none")
+    pairs = [(g, vanilla) for g in sub if vanilla is not None and g is not vanilla]
+    pairs += [(a, b) for a in sub if a.method == "point" for b in sub
+              if b.method not in ("point", "none") and b.policy == POINT_BC]  # fmt: skip
+    return pairs
+
+
+def _paired_row(where: str, setting: str, name: str, seeds: str, diffs: list[float]) -> str:
+    interval = t_interval(diffs)
+    mean = sum(diffs) / len(diffs)
+    spread = f" ({interval.low:+.3f} to {interval.high:+.3f})" if interval else ""
+    per_seed = ", ".join(f"{d:+.3f}" for d in diffs)
+    return f"| {where} | {setting} | {name} | {seeds} | {per_seed} | {mean:+.3f}{spread} |"
+
+
+def paired_markdown(gs: list[Group]) -> list[str]:
+    """Differences seed by seed (the same demos and training seed on both sides), with the 95% t-interval
+    of their mean: what a claim 'A beats B' rests on. Tasks are also pooled, pairing seed with seed."""
+    held_out = [g for g in gs if g.layouts == "test"]
+    method_of = {g.label: g.method for g in gs}
+    rows, pooled = [], defaultdict(list)
+    for task, demos, view, setting in dict.fromkeys((g.task, g.demos, g.view, g.setting) for g in held_out):
+        sub = [g for g in held_out if (g.task, g.demos, g.view, g.setting) == (task, demos, view, setting)]
+        for a, b in _comparisons(sub):
+            score_b = {r["seed"]: r[METRIC] for r in b.rows}
+            paired = [r for r in a.rows if r["seed"] in score_b]
+            if not paired:
+                continue
+            diffs = [r[METRIC] - score_b[r["seed"]] for r in paired]
+            name = f"{_column(a.label, method_of)} - {_column(b.label, method_of)}"
+            seeds = ",".join(str(r["seed"]) for r in paired)
+            rows.append(_paired_row(f"{task} ({view}, {demos} demos)", setting, name, seeds, diffs))
+            pooled[(setting, name)].append(diffs)
+    if not rows:
+        return []
+    lines = [
+        "",
+        "## paired: differences seed by seed",
+        "",
+        "Mean score of A minus B on the same held-out layouts, per training seed (both trained on the same "
+        "demos with the same seed); the mean difference with its 95% t-interval over seeds. *all* pools "
+        "the tasks' pairs.",
+        "",
+        "| task | setting | A - B | seeds | per seed | mean (95% t-interval) |",
+        "|---|---|---|---|---|---|",
+        *rows,
+    ]
+    n_tasks = len({(g.task, g.demos, g.view) for g in held_out})
+    if n_tasks > 1:
+        for (setting, name), per_task in pooled.items():
+            if len(per_task) > 1:
+                diffs = [d for task_diffs in per_task for d in task_diffs]
+                pairs = f"{len(diffs)} pairs, {len(per_task)} tasks"
+                lines.append(_paired_row("all", setting, name, pairs, diffs))
+    return lines
 
 
 def diagnostics_markdown(lines: list[dict]) -> list[str]:
