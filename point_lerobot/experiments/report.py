@@ -206,8 +206,7 @@ def table_markdown(rows: list[dict], out: Path) -> str:
 
 def _comparisons(sub: list[Group]) -> list[tuple[Group, Group]]:
     """(A, B) pairs to subtract: every method against vanilla, and POINT against every other baseline."""
-    by_method = {g.label: g for g in sub}
-    vanilla = by_method.get("none")
+    vanilla = next((g for g in sub if g.label == "none"), None)
     pairs = [(g, vanilla) for g in sub if vanilla is not None and g is not vanilla]
     pairs += [(a, b) for a in sub if a.method == "point" for b in sub
               if b.method not in ("point", "none") and b.policy == POINT_BC]  # fmt: skip
@@ -254,13 +253,11 @@ def paired_markdown(gs: list[Group]) -> list[str]:
         "|---|---|---|---|---|---|",
         *rows,
     ]
-    n_tasks = len({(g.task, g.demos, g.view) for g in held_out})
-    if n_tasks > 1:
-        for (setting, name), per_task in pooled.items():
-            if len(per_task) > 1:
-                diffs = [d for task_diffs in per_task for d in task_diffs]
-                pairs = f"{len(diffs)} pairs, {len(per_task)} tasks"
-                lines.append(_paired_row("all", setting, name, pairs, diffs))
+    for (setting, name), per_task in pooled.items():
+        if len(per_task) > 1:
+            diffs = [d for task_diffs in per_task for d in task_diffs]
+            pairs = f"{len(diffs)} pairs, {len(per_task)} tasks"
+            lines.append(_paired_row("all", setting, name, pairs, diffs))
     return lines
 
 
