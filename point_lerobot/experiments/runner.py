@@ -157,7 +157,12 @@ def _run(grid: Grid, out: Path, pool, pending: list) -> int:
             print(f"error: {failure}", file=sys.stderr)
         print(f"{len(failures)} of {len(pending)} cells failed in {minutes:.1f} min; rerun to retry them")
         return EXIT_FAILED
-    print(f"all {len(grid.cells)} cells of grid '{grid.name}' done in {minutes:.1f} min; see {out}")
+    left = len(pending_cells(grid, out))  # `--only` may have run a few of the grid's cells
+    if left:
+        print(f"{len(runnable)} cells done in {minutes:.1f} min; {left} of the {len(grid.cells)} cells of "
+              f"grid '{grid.name}' still to run; see {out}")  # fmt: skip
+    else:
+        print(f"all {len(grid.cells)} cells of grid '{grid.name}' done in {minutes:.1f} min; see {out}")
     return 0
 
 
