@@ -50,7 +50,7 @@ def test_disc_acc_curve_puts_each_line_at_its_step_across_a_resume():
 def test_point_chooses_only_among_checkpoints_saved_after_its_warm_up(tmp_path):
     """Before its warm-up ends a POINT cell is plain BC, weight for weight its vanilla twin: a choice that
     took such a checkpoint would report vanilla BC as POINT."""
-    cells = {c.regularizer.name: c for c in load("cpu-small").cells}
+    cells = {c.regularizer.tag: c for c in load("cpu-small").cells}
     none, point = CellRun(tmp_path, cells["none"], 1), CellRun(tmp_path, cells["point"], 1)
     assert point.cell.overrides["point_warmup_steps"] == 1000
     steps = [1000, 2000, 3000, 4000]

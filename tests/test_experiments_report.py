@@ -158,6 +158,9 @@ def test_paired_differences_are_taken_seed_by_seed_and_pooled_over_tasks(tmp_pat
         for (task, reg), seed_scores in scores.items()
         for seed, score in enumerate(seed_scores)
     ]
+    variant = "point-point_loss=minimax"
+    on_t1 = {"task": "MR-T1-v0", "regularizer": "point", "label": variant}
+    rows += [row(cell=f"{variant}{s}", seed=s, mean_score=v, **on_t1) for s, v in enumerate([0.7, 0.6, 0.8])]
     rows.append(row(cell="MR-T1-v0_none_s0", setting="training", layouts="training", mean_score=1.0))
     write(tmp_path, rows)
     write_report(tmp_path)
@@ -172,3 +175,7 @@ def test_paired_differences_are_taken_seed_by_seed_and_pooled_over_tasks(tmp_pat
     assert f"{pooled} +0.100, +0.000, +0.200, +0.100, +0.000, +0.000 | +0.067 (" in paired
     assert "Crop - Vanilla | 0,1,2 |" in paired and "| all | test | Crop" not in paired  # one task only
     assert "| training |" not in paired  # the training layouts are no held-out comparison
+    minimax = f"| MR-T1-v0 (allo, 50 demos) | test | POINT ({variant}) - "
+    assert f"{minimax}POINT | 0,1,2 | +0.100, +0.000, -0.100 |" in paired  # against the paper's settings
+    assert f"{minimax}Vanilla | 0,1,2 | +0.200, +0.000, +0.100 |" in paired
+    assert "| test | POINT - POINT (" not in paired  # the paper's POINT is the reference, not a variant

@@ -205,11 +205,14 @@ def table_markdown(rows: list[dict], out: Path) -> str:
 
 
 def _comparisons(sub: list[Group]) -> list[tuple[Group, Group]]:
-    """(A, B) pairs to subtract: every method against vanilla, and POINT against every other baseline."""
+    """(A, B) pairs to subtract: every method against vanilla, POINT against every other baseline, and
+    every POINT variant against POINT at the paper's settings."""
     vanilla = next((g for g in sub if g.label == "none"), None)
+    paper_point = next((g for g in sub if g.label == "point"), None)
     pairs = [(g, vanilla) for g in sub if vanilla is not None and g is not vanilla]
     pairs += [(a, b) for a in sub if a.method == "point" for b in sub
               if b.method not in ("point", "none") and b.policy == POINT_BC]  # fmt: skip
+    pairs += [(a, paper_point) for a in sub if a.method == "point" and paper_point not in (None, a)]
     return pairs
 
 
