@@ -112,7 +112,7 @@ def test_shipped_grids_expand_into_the_cells_of_the_issue():
     assert shipped_grids() == shipped
     counts = {name: len(load(name).cells) for name in shipped_grids()}
     assert counts == {
-        "smoke": 2, "cpu-small": 30, "cpu-small-allo": 12, "table1": 120, "distractors": 9,
+        "smoke": 2, "cpu-small": 30, "cpu-small-allo": 18, "table1": 120, "distractors": 9,
         "data-size": 36, "fidelity": 8, "levers": 33, "act-vs-point": 3, "point-control": 6,
     }  # fmt: skip
     act = load("act-vs-point")
