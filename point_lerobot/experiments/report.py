@@ -212,7 +212,8 @@ def _comparisons(sub: list[Group]) -> list[tuple[Group, Group]]:
     pairs = [(g, vanilla) for g in sub if vanilla is not None and g is not vanilla]
     pairs += [(a, b) for a in sub if a.method == "point" for b in sub
               if b.method not in ("point", "none") and b.policy == POINT_BC]  # fmt: skip
-    pairs += [(a, paper_point) for a in sub if a.method == "point" and paper_point not in (None, a)]
+    pairs += [(a, paper_point) for a in sub
+              if paper_point is not None and a.method == "point" and a is not paper_point]  # fmt: skip
     return pairs
 
 
