@@ -1,8 +1,8 @@
 """`run` end to end through the real commands: a tiny grid in the fast suite (a failed cell is named with
 its log, a finished cell is never rerun, a finished folder does nothing, a cell whose folder was lost
-is retrained to the same model or refused); the shipped smoke grid on the local backend and on a local
-Ray with 2 CPUs, a run killed during training that resumes, and LeRobot's ACT beside point_bc on one
-one-hot dataset (slow)."""
+is retrained to the same model or refused, SIGTERM stops the cells' commands); the shipped smoke grid
+on the local backend and on a local Ray with 2 CPUs, a run killed during training that resumes, and
+LeRobot's ACT beside point_bc on one one-hot dataset (slow)."""
 
 import json
 import os
@@ -108,6 +108,44 @@ def test_the_smoke_grid_end_to_end(tmp_path, backend):
     report = experiments("report", out)
     assert report.returncode == 0, report.stderr
     assert "*paper 0.63*" in (out / "table.md").read_text() and (out / "table.png").is_file()
+
+
+def running_commands(folder: Path) -> list[str]:
+    """Command lines of the processes that name `folder` (a cell's lerobot-train names its output dir)."""
+    found = []
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            line = cmdline.read_bytes().replace(b"\0", b" ").decode()
+        except OSError:
+            continue  # the process ended while we looked
+        if str(folder) in line:
+            found.append(line)
+    return found
+
+
+def test_sigterm_stops_the_cells_says_how_to_resume_and_exits_130(tmp_path):
+    out = tmp_path / "out"
+    grid = write_grid(
+        tmp_path / "long.toml",
+        TINY.replace(', { name = "dropout", overrides = { dropout_p = 1.5 } }', "").replace(
+            "steps = 4", "steps = 100000"
+        ),
+    )
+    env = os.environ | ENV | {"OMP_NUM_THREADS": "1"}
+    cmd = [sys.executable, "-m", "point_lerobot.experiments", "run", str(grid), "--out", str(out)]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    cell = out / "cells" / "MR-T1-v0_n3_dart0.1_allo64_none_s0"
+    deadline = time.time() + 600  # a hang guard for a loaded machine, not a speed test
+    while "Training:" not in ((cell / "train.log").read_text() if (cell / "train.log").is_file() else ""):
+        assert time.time() < deadline and proc.poll() is None, proc.communicate()
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)  # what a scheduler or `kill PID` sends
+    stdout, stderr = proc.communicate(timeout=120)  # without the stop, training would run on for hours
+    assert proc.returncode == 130, stdout + stderr[-3000:]
+    assert f"interrupted: finished results are kept; rerun the same command to resume {out}" in stdout
+    assert "Traceback" not in stderr
+    assert running_commands(cell) == []
+    assert not (out / "results.jsonl").exists()
 
 
 @pytest.mark.slow

@@ -115,8 +115,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: --parallel must be >= 1; got {args.parallel}", file=sys.stderr)
         return EXIT_USAGE
 
+    from point_lerobot.data.signals import GracefulSignals
     from point_lerobot.experiments.runner import EXIT_INTERRUPTED, DirectoryBusy, run
 
+    GracefulSignals().install()  # SIGTERM (a scheduler, `kill`) stops the cells as Ctrl-C does
     try:
         return run(
             grid,

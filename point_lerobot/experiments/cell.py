@@ -7,6 +7,7 @@ import os
 import shutil
 import subprocess
 import sys
+import threading
 import time
 from datetime import datetime
 from pathlib import Path
@@ -38,6 +39,20 @@ def command_env(threads: int) -> dict[str, str]:
     return {"HF_HUB_OFFLINE": "1", "OMP_NUM_THREADS": str(threads), "TOKENIZERS_PARALLELISM": "false"}
 
 
+_running: set[subprocess.Popen] = set()
+_running_lock = threading.Lock()
+_stopping = threading.Event()
+
+
+def stop_commands() -> None:
+    """SIGTERM to every command the cells are running, and none started after: an interrupted run's
+    worker threads wait on their commands, which would otherwise run on to the end."""
+    _stopping.set()
+    with _running_lock:
+        for process in _running:
+            process.terminate()
+
+
 def run_command(cmd: list[str], log: Path, threads: int, what: str, append: bool = False) -> float:
     """Runs one command with its output in `log`; -> wall seconds. Raises CellError on failure."""
     env = os.environ | command_env(threads) | {"SDL_AUDIODRIVER": "dummy", "SDL_VIDEODRIVER": "dummy"}
@@ -46,9 +61,18 @@ def run_command(cmd: list[str], log: Path, threads: int, what: str, append: bool
     with open(log, "a" if append else "w") as f:
         f.write(f"$ {' '.join(cmd)}\n")
         f.flush()
-        done = subprocess.run(prefix + cmd, stdout=f, stderr=subprocess.STDOUT, env=env)
-    if done.returncode:
-        raise CellError(f"{what}: {Path(cmd[0]).name} failed (exit {done.returncode}); see {log}")
+        with _running_lock:
+            if _stopping.is_set():
+                raise CellError(f"{what}: not started, the run was interrupted")
+            process = subprocess.Popen(prefix + cmd, stdout=f, stderr=subprocess.STDOUT, env=env)
+            _running.add(process)
+        try:
+            returncode = process.wait()
+        finally:
+            with _running_lock:
+                _running.discard(process)
+    if returncode:
+        raise CellError(f"{what}: {Path(cmd[0]).name} failed (exit {returncode}); see {log}")
     return time.perf_counter() - start
 
 

@@ -17,7 +17,7 @@ from tqdm import tqdm
 
 from point_lerobot.experiments import results
 from point_lerobot.experiments.backends import LocalBackend, RayBackend
-from point_lerobot.experiments.cell import collect, dataset_paths, run_cell, say, summary
+from point_lerobot.experiments.cell import collect, dataset_paths, run_cell, say, stop_commands, summary
 from point_lerobot.experiments.grid import Grid
 
 EXIT_FAILED, EXIT_INTERRUPTED = 1, 130
@@ -90,6 +90,9 @@ def run(
             pool = LocalBackend(parallel, cpus_per_cell, gpus_per_cell or 0.0)
         try:
             return _run(grid, out, pool, pending)
+        except KeyboardInterrupt:
+            stop_commands()
+            raise
         finally:
             pool.close()
     finally:
