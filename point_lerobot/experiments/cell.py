@@ -45,12 +45,16 @@ _stopping = threading.Event()
 
 
 def stop_commands() -> None:
-    """SIGTERM to every command the cells are running, and none started after: an interrupted run's
-    worker threads wait on their commands, which would otherwise run on to the end."""
+    """SIGTERM to every command the cells are running, and none started after (until `allow_commands`):
+    an interrupted run's worker threads wait on their commands, which would otherwise run on to the end."""
     _stopping.set()
     with _running_lock:
         for process in _running:
             process.terminate()
+
+
+def allow_commands() -> None:
+    _stopping.clear()
 
 
 def run_command(cmd: list[str], log: Path, threads: int, what: str, append: bool = False) -> float:

@@ -17,7 +17,15 @@ from tqdm import tqdm
 
 from point_lerobot.experiments import results
 from point_lerobot.experiments.backends import LocalBackend, RayBackend
-from point_lerobot.experiments.cell import collect, dataset_paths, run_cell, say, stop_commands, summary
+from point_lerobot.experiments.cell import (
+    allow_commands,
+    collect,
+    dataset_paths,
+    run_cell,
+    say,
+    stop_commands,
+    summary,
+)
 from point_lerobot.experiments.grid import Grid
 
 EXIT_FAILED, EXIT_INTERRUPTED = 1, 130
@@ -88,6 +96,7 @@ def run(
             )
         else:
             pool = LocalBackend(parallel, cpus_per_cell, gpus_per_cell or 0.0)
+        allow_commands()  # a caller's earlier run in this process may have been interrupted
         try:
             return _run(grid, out, pool, pending)
         except KeyboardInterrupt:
