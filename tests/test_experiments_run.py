@@ -36,6 +36,9 @@ episodes = 3
 batch_size = 3
 training_layouts = 2
 """
+ONE_CELL = TINY.replace(', { name = "dropout", overrides = { dropout_p = 1.5 } }', "")
+CELL = "MR-T1-v0_n3_dart0.1_allo64_none_s0"
+"""ONE_CELL's one cell."""
 FIELDS = {
     "grid", "cell", "task", "regularizer", "overrides", "seed", "demos", "noise", "view", "image_size",
     "setting", "n_episodes", "success", "mean_score", "mean_progress", "train_acc", "disc_acc",
@@ -56,7 +59,7 @@ def test_a_tiny_grid_runs_names_its_failed_cell_and_never_reruns_a_finished_one(
     assert f"error: cell {bad}: lerobot-train failed" in first.stderr
     assert str(out / "cells" / bad / "train.log") in first.stderr
 
-    good = "MR-T1-v0_n3_dart0.1_allo64_none_s0"
+    good = CELL
     lines = rows(out)
     assert [(r["cell"], r["setting"]) for r in lines] == [(good, "test"), (good, "training")]
     assert FIELDS <= set(lines[0]) and lines[0]["n_episodes"] == 3 and lines[1]["n_episodes"] == 2
@@ -68,7 +71,7 @@ def test_a_tiny_grid_runs_names_its_failed_cell_and_never_reruns_a_finished_one(
     assert subprocess.run(["bash", "-n", str(script)]).returncode == 0
     assert "collect.scripted" in script.read_text() and script.read_text().count("lerobot-eval") == 2
 
-    write_grid(grid, TINY.replace(', { name = "dropout", overrides = { dropout_p = 1.5 } }', ""))
+    write_grid(grid, ONE_CELL)
     again = experiments("run", grid, "--out", out)
     assert again.returncode == 0, again.stderr
     assert f"all 1 cells of grid 'tiny' are done in {out}; nothing to run" in again.stdout
@@ -123,22 +126,32 @@ def running_commands(folder: Path) -> list[str]:
     return found
 
 
-def test_sigterm_stops_the_cells_says_how_to_resume_and_exits_130(tmp_path):
+def start_run(tmp_path: Path, train: str, **output) -> tuple[subprocess.Popen, Path, Path, Path]:
+    """`run` on ONE_CELL with `train` for its `steps = 4`, in the background as a user starts it;
+    -> (process, grid file, out, the cell's folder)."""
     out = tmp_path / "out"
-    grid = write_grid(
-        tmp_path / "long.toml",
-        TINY.replace(', { name = "dropout", overrides = { dropout_p = 1.5 } }', "").replace(
-            "steps = 4", "steps = 100000"
-        ),
-    )
+    grid = write_grid(tmp_path / "long.toml", ONE_CELL.replace("steps = 4", train))
     env = os.environ | ENV | {"OMP_NUM_THREADS": "1"}
     cmd = [sys.executable, "-m", "point_lerobot.experiments", "run", str(grid), "--out", str(out)]
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    cell = out / "cells" / "MR-T1-v0_n3_dart0.1_allo64_none_s0"
-    deadline = time.time() + 600  # a hang guard for a loaded machine, not a speed test
-    while "Training:" not in ((cell / "train.log").read_text() if (cell / "train.log").is_file() else ""):
-        assert time.time() < deadline and proc.poll() is None, proc.communicate()
+    return subprocess.Popen(cmd, env=env, **output), grid, out, out / "cells" / CELL
+
+
+def wait_until(condition, proc: subprocess.Popen, seconds: float) -> None:
+    """A hang guard for a loaded machine, not a speed test: fails if the run ends or `seconds` pass first."""
+    deadline = time.time() + seconds
+    while not condition():
+        if time.time() >= deadline or proc.poll() is not None:
+            proc.kill()
+            pytest.fail(f"the run ended or hung before it got there: {proc.communicate()}")
         time.sleep(0.2)
+
+
+def test_sigterm_stops_the_cells_says_how_to_resume_and_exits_130(tmp_path):
+    proc, _, out, cell = start_run(
+        tmp_path, "steps = 100000", stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    log = cell / "train.log"
+    wait_until(lambda: log.is_file() and "Training:" in log.read_text(), proc, 600)
     proc.send_signal(signal.SIGTERM)  # what a scheduler or `kill PID` sends
     stdout, stderr = proc.communicate(timeout=120)  # without the stop, training would run on for hours
     assert proc.returncode == 130, stdout + stderr[-3000:]
@@ -150,22 +163,12 @@ def test_sigterm_stops_the_cells_says_how_to_resume_and_exits_130(tmp_path):
 
 @pytest.mark.slow
 def test_a_run_killed_during_training_resumes_from_its_last_checkpoint(tmp_path):
-    out = tmp_path / "out"
-    grid = write_grid(
-        tmp_path / "long.toml",
-        TINY.replace(', { name = "dropout", overrides = { dropout_p = 1.5 } }', "").replace(
-            "steps = 4", "steps = 400\nsave_freq = 20"
-        ),
+    proc, grid, out, cell = start_run(
+        tmp_path, "steps = 400\nsave_freq = 20", stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
     )
-    env = os.environ | ENV | {"OMP_NUM_THREADS": "1"}
-    cmd = [sys.executable, "-m", "point_lerobot.experiments", "run", str(grid), "--out", str(out)]
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    cell = out / "cells" / "MR-T1-v0_n3_dart0.1_allo64_none_s0"
-    deadline = time.time() + 1200  # a hang guard, generous for a loaded machine, not a speed test
     # what the engine resumes from: LeRobot points `last` at a checkpoint once it is whole
-    while not (cell / "train" / "checkpoints" / "last" / "pretrained_model" / "train_config.json").is_file():
-        assert time.time() < deadline and proc.poll() is None
-        time.sleep(0.2)
+    whole = cell / "train" / "checkpoints" / "last" / "pretrained_model" / "train_config.json"
+    wait_until(whole.is_file, proc, 1200)
     proc.send_signal(signal.SIGKILL)  # the driver dies at once; its lerobot-train gets SIGTERM
     proc.wait()
     assert not (out / "results.jsonl").exists()
@@ -215,14 +218,12 @@ def test_act_beside_point_bc_end_to_end(tmp_path):
 
 def test_a_cell_whose_folder_was_lost_is_retrained_to_the_same_model_or_refused(tmp_path):
     out = tmp_path / "out"
-    one_cell = TINY.replace(', { name = "dropout", overrides = { dropout_p = 1.5 } }', "")
-    grid = write_grid(tmp_path / "tiny.toml", one_cell)
+    grid = write_grid(tmp_path / "tiny.toml", ONE_CELL)
     assert experiments("run", grid, "--out", out).returncode == 0
-    cell = "MR-T1-v0_n3_dart0.1_allo64_none_s0"
 
     # a new session: the cell's checkpoints are gone, its rows are kept, and it gets one more evaluation
     shutil.rmtree(out / "cells")
-    write_grid(grid, one_cell + "distractors = [0, 1]\n")
+    write_grid(grid, ONE_CELL + "distractors = [0, 1]\n")
     again = experiments("run", grid, "--out", out)
     assert again.returncode == 0, again.stderr[-3000:]
     assert [r["setting"] for r in rows(out)] == ["test", "training", "test_d1"]
@@ -233,8 +234,8 @@ def test_a_cell_whose_folder_was_lost_is_retrained_to_the_same_model_or_refused(
     for line in lines:
         line["train_acc"] = 0.5
     (out / "results.jsonl").write_text("".join(json.dumps(line) + "\n" for line in lines))
-    write_grid(grid, one_cell + "distractors = [0, 1, 2]\n")
+    write_grid(grid, ONE_CELL + "distractors = [0, 1, 2]\n")
     refused = experiments("run", grid, "--out", out)
     assert refused.returncode == 1
-    assert f"error: cell {cell}: its model is not the one its recorded rows" in refused.stderr
+    assert f"error: cell {CELL}: its model is not the one its recorded rows" in refused.stderr
     assert "train_acc 0.5 ->" in refused.stderr and len(rows(out)) == 3
