@@ -179,3 +179,13 @@ def test_paired_differences_are_taken_seed_by_seed_and_pooled_over_tasks(tmp_pat
     assert f"{minimax}POINT | 0,1,2 | +0.100, +0.000, -0.100 |" in paired  # against the paper's settings
     assert f"{minimax}Vanilla | 0,1,2 | +0.200, +0.000, +0.100 |" in paired
     assert "| test | POINT - POINT (" not in paired  # the paper's POINT is the reference, not a variant
+
+
+def test_training_time_is_the_mean_of_runs_that_were_not_cut_off(tmp_path):
+    # a resumed cell's train_s is only the part after its resume: averaging it in would halve the figure
+    write(tmp_path, [row(cell="s0", seed=0, train_s=3000.0, train_resumed=False),
+                     row(cell="s1", seed=1, train_s=100.0, train_resumed=True)])  # fmt: skip
+    write_report(tmp_path)
+    every = (tmp_path / "table.md").read_text().split("## Every group")[1]
+    assert "| train s (uncut runs) |" in every
+    assert "| 10,10 | 3000 |" in every

@@ -42,7 +42,7 @@ CELL = "MR-T1-v0_n3_dart0.1_allo64_none_s0"
 FIELDS = {
     "grid", "cell", "task", "regularizer", "overrides", "seed", "demos", "noise", "view", "image_size",
     "setting", "n_episodes", "success", "mean_score", "mean_progress", "train_acc", "disc_acc",
-    "checkpoint_step", "validation", "train_s", "eval_s", "device", "device_name",
+    "checkpoint_step", "validation", "train_s", "train_resumed", "eval_s", "device", "device_name",
 }  # fmt: skip
 
 
@@ -65,6 +65,7 @@ def test_a_tiny_grid_runs_names_its_failed_cell_and_never_reruns_a_finished_one(
     assert FIELDS <= set(lines[0]) and lines[0]["n_episodes"] == 3 and lines[1]["n_episodes"] == 2
     assert lines[0]["checkpoint_step"] == 4 and lines[0]["train_acc"] is not None
     assert lines[0]["validation"] is None  # checkpoint "last": nothing was chosen on validation layouts
+    assert lines[0]["train_resumed"] is False
     played = [e["seed"] for e in read_episode_log(out / "cells" / good / "eval" / "test" / "episodes.jsonl")]
     assert sorted(played) == list(range(seeds.TEST.start, seeds.TEST.start + 3))
     script = out / "cells" / good / "commands.sh"
@@ -179,6 +180,7 @@ def test_a_run_killed_during_training_resumes_from_its_last_checkpoint(tmp_path)
     assert "cut off before; resumed" in (cell / "commands.sh").read_text()
     assert {r["setting"] for r in rows(out)} == {"test", "training"}
     assert rows(out)[0]["checkpoint_step"] == 400
+    assert rows(out)[0]["train_resumed"] is True  # its train_s is the resumed segment's only
 
 
 @pytest.mark.slow

@@ -172,7 +172,7 @@ class CellRun:
         device = devices[0]
         self.note(f"dataset (shared by every cell that trains on it; skip when {self.root} exists)")
         self.note(commands.collect_command(cell.dataset, self.root, self.threads))
-        train_s = self.train(device)
+        train_s, resumed = self.train(device)
         step, checkpoint = self.choose_checkpoint(device)
         train_log = (self.dir / "train.log").read_text()
         accuracy, disc_accuracy = results.training_accuracies(train_log)
@@ -183,6 +183,7 @@ class CellRun:
         for setting in todo:
             metrics, eval_s = self.evaluate(checkpoint, device, setting)
             row = self.row(setting, metrics, step, accuracy, disc_accuracy, train_s, eval_s, *devices)
+            row["train_resumed"] = resumed  # then train_s is the last segment's time only
             row["validation"] = validation  # what chose the checkpoint: the only scores a choice may read
             row["disc_acc_curve"] = disc_curve
             results.append(self.out, row)
@@ -207,16 +208,19 @@ class CellRun:
                 "models: move those rows out of that file to run the cell whole again"
             )
 
-    def train(self, device: str) -> float:
+    def train(self, device: str) -> tuple[float, bool]:
+        """-> (seconds of the training run that finished, whether it resumed a cut-off one)."""
         fresh = commands.train_command(self.cell, self.root, self.train_dir, device)
         self.note("training")
         self.note(fresh)
         marker = self.dir / "train_done.json"
         if marker.is_file():
-            return json.loads(marker.read_text())["train_s"]
+            done = json.loads(marker.read_text())
+            return done["train_s"], done.get("resumed", False)
         log = self.dir / "train.log"
         last = self.train_dir / "checkpoints" / "last" / "pretrained_model" / "train_config.json"
-        if last.is_file():
+        resumed = last.is_file()
+        if resumed:
             cmd = commands.resume_command(self.train_dir)
             self.note("cut off before; resumed from its last checkpoint with:")
             self.note(cmd)
@@ -225,8 +229,8 @@ class CellRun:
         else:
             shutil.rmtree(self.train_dir, ignore_errors=True)
             seconds = run_command(fresh, log, self.threads, f"cell {self.cell.id}")
-        marker.write_text(json.dumps({"train_s": round(seconds, 1)}))
-        return round(seconds, 1)
+        marker.write_text(json.dumps({"train_s": round(seconds, 1), "resumed": resumed}))
+        return round(seconds, 1), resumed
 
     def eligible_steps(self, steps: list[int]) -> list[int]:
         """The checkpoints a `best-val` choice may take: for POINT, only those saved after its warm-up, which

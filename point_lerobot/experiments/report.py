@@ -87,8 +87,8 @@ class Group:
         mean = sum(r[metric] * r["n_episodes"] for r in self.rows) / n
         return wilson(mean, n)
 
-    def mean(self, key: str) -> float | None:
-        values = [r[key] for r in self.rows if r.get(key) is not None]
+    def mean(self, key: str, rows: list[dict] | None = None) -> float | None:
+        values = [r[key] for r in (self.rows if rows is None else rows) if r.get(key) is not None]
         return sum(values) / len(values) if values else None
 
 
@@ -191,14 +191,15 @@ def table_markdown(rows: list[dict], out: Path) -> str:
     lines += ["", "## Every group", ""]
     lines.append(
         "| task | demos | view | regularizer or policy | setting | seeds | episodes | success | mean score "
-        "| progress | train acc. | D acc. | checkpoint steps | train s | eval s | device |"
+        "| progress | train acc. | D acc. | checkpoint steps | train s (uncut runs) | eval s | device |"
     )
     lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for g in gs:
         fields = [g.task, g.demos, g.view, g.name, g.setting, ",".join(map(str, g.seeds))]
         fields += [sum(r["n_episodes"] for r in g.rows), _fmt(g.mean("success")), _fmt(g.mean(METRIC))]
         fields += [_fmt(g.mean("mean_progress")), _fmt(g.mean("train_acc"), 3), _fmt(g.mean("disc_acc"), 3)]
-        fields += [",".join(str(r["checkpoint_step"]) for r in g.rows), _fmt(g.mean("train_s"), 0)]
+        uncut = [r for r in g.rows if not r.get("train_resumed")]  # a resumed run's train_s is its last part
+        fields += [",".join(str(r["checkpoint_step"]) for r in g.rows), _fmt(g.mean("train_s", uncut), 0)]
         fields += [_fmt(g.mean("eval_s"), 0), g.rows[0]["device_name"]]
         lines.append("| " + " | ".join(map(str, fields)) + " |")
     return "\n".join(lines) + "\n"
