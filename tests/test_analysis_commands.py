@@ -218,6 +218,7 @@ def test_mine_reports_bits_for_each_object(checkpoints, capsys, target):
     assert result["object"] == target and result["camera"] == OBS_IMAGE
     assert np.isfinite(result["bits"]) and result["bits"] == pytest.approx(result["nats"] / np.log(2))
     assert -1.0 < result["bits"] < 10.0 and result["test_pairs"] > 0 and result["frames"] > 0
+    assert result["folds"] == 5 and len(result["fold_bits"]) == 5  # every episode tested once
 
 
 def test_figure4_draws_both_models_on_the_same_frames(checkpoints, tmp_path, capsys):
@@ -237,6 +238,7 @@ def test_figure4_draws_both_models_on_the_same_frames(checkpoints, tmp_path, cap
         (["{ckpt}", "--seeds-from", "1000"], "LeRobot's default evaluation range"),
         (["{ckpt}", "--task", "MR-T9-v0"], "unknown MatchRegion task"),
         (["{ckpt}", "--episodes", "1"], "`episodes` must be at least 2"),
+        (["{ckpt}", "--episodes", "4", "--folds", "5"], "`folds` must be between 2 and `episodes` (4)"),
         (["{ckpt}", "--object", "wall", "--episodes", "2"], "`object` must be one of"),
         (["{ckpt}", "--object", "robot", "--view", "ego", "--episodes", "2"], "shows the robot at one spot"),
     ],

@@ -5,7 +5,7 @@ Gaussians."""
 import numpy as np
 import pytest
 
-from point_lerobot.analysis.mine import correlated_gaussians, estimate_mi, gaussian_mi_nats
+from point_lerobot.analysis.mine import correlated_gaussians, episode_folds, estimate_mi, gaussian_mi_nats
 from point_lerobot.analysis.position_probe import r2_scores, ridge_predictions, ridge_r2
 from point_lerobot.analysis.rollouts import episode_split
 
@@ -88,11 +88,21 @@ def test_mine_recovers_the_mutual_information_of_correlated_gaussians():
     truth = gaussian_mi_nats(0.9, 2)
     assert abs(estimate["nats"] - truth) < 0.1 * truth, (estimate, truth)
     assert estimate["bits"] == pytest.approx(estimate["nats"] / np.log(2))
-    assert estimate["test_pairs"] == 1600 and estimate["best_step"] > 0
+    assert estimate["test_pairs"] == 8000 and all(step > 0 for step in estimate["best_steps"])
+    assert estimate["bits"] == pytest.approx(np.mean(estimate["fold_bits"]), abs=1e-3)
 
 
 def test_mine_finds_nothing_between_independent_variables():
     x, z = correlated_gaussians(4000, rho=0.0, dims=2, seed=1)
     estimate = estimate_mi(x, z, **{**MINE_SETTINGS, "steps": 3000}, patience=2)
     assert abs(estimate["bits"]) < 0.1
-    assert estimate["steps_run"] < 3000  # nothing to learn: the validation bound stops improving
+    assert max(estimate["steps_run"]) < 3000  # nothing to learn: the validation bound stops improving
+
+
+def test_mine_folds_test_every_episode_once():
+    episodes = np.repeat(np.arange(12), 5)
+    folds = episode_folds(episodes, 4, seed=0)
+    assert sum(fold.astype(int) for fold in folds).tolist() == [1] * len(episodes)
+    assert all(not set(episodes[fold]) & set(episodes[~fold]) for fold in folds)
+    with pytest.raises(ValueError, match="`folds` must be between 2 and the number of episodes"):
+        estimate_mi(np.zeros((60, 1)), np.zeros((60, 1)), episodes, folds=13)

@@ -85,6 +85,7 @@ def test_a_tiny_grid_runs_names_its_failed_cell_and_never_reruns_a_finished_one(
     assert diag["checkpoints"] == ["chosen", "last"]  # checkpoint "last": one step, measured once
     assert set(diag["r2"]) == {"robot", "goal", "target_0"}  # MR-T1 has no distractor
     assert diag["mine_object"] == "target" and diag["r2_arena"] is None
+    assert diag["mine_folds"] == 3  # one test fold per episode when there are fewer than five
     again = experiments("diagnose", out, "--episodes", "3")
     assert "every finished point_bc cell is measured" in again.stdout and again.returncode == 0
 

@@ -9,7 +9,8 @@ The position is the one the camera shows: arena coordinates, or the robot's fram
 The Donsker-Varadhan bound I(X;Z) >= E_joint[T] - log E_marginal[e^T] is maximised over an MLP T on
 concat(x, z), the marginal pairs made by shuffling z within the batch, the gradient of the log term's
 bias corrected with a moving average of E[e^T]. Whole episodes are split three ways: T trains on one
-part, the training step is chosen on a second, and the bound is reported on the third.
+part, the training step is chosen on a second, and the bound is reported on the third; the third part
+rotates over `--folds` folds that cover every episode once, and the bound is their mean.
 """
 
 import argparse
@@ -69,48 +70,40 @@ def _standardise(train: np.ndarray, *others: np.ndarray) -> list[Tensor]:
     return [torch.as_tensor(a, dtype=torch.float32) for a in standardise(train, *others)]
 
 
-def estimate_mi(
-    x: np.ndarray,
-    z: np.ndarray,
-    groups: np.ndarray | None = None,
+def episode_folds(groups: np.ndarray, folds: int, seed: int) -> list[np.ndarray]:
+    """`folds` disjoint test masks over the rows that together cover every group once."""
+    ids = np.unique(groups)
+    if not 2 <= folds <= len(ids):
+        raise ValueError(f"`folds` must be between 2 and the number of episodes ({len(ids)}). Got {folds}.")
+    order = np.random.default_rng(seed).permutation(ids)
+    return [np.isin(groups, order[k::folds]) for k in range(folds)]
+
+
+def fit_bound(
+    x: dict[str, Tensor],
+    z: dict[str, Tensor],
     *,
-    steps: int = 3000,
-    batch_size: int = 256,
-    hidden: int = 128,
-    lr: float = 1e-3,
-    ema_rate: float = 0.01,
-    eval_every: int = 100,
-    patience: int = 10,
-    test_fraction: float = 0.2,
-    seed: int = 0,
-    progress: bool = False,
+    steps: int,
+    batch_size: int,
+    hidden: int,
+    lr: float,
+    ema_rate: float,
+    eval_every: int,
+    patience: int,
+    seed: int,
+    progress: bool,
 ) -> dict[str, Any]:
-    """MINE estimate of I(x; z) from paired rows of x (N, dx) and z (N, dz); `groups` (N,) keeps pairs of
-    one group (episode) on one side of each split (None: every pair is its own group).
-
-    Every `eval_every` steps the bound is measured on the validation pairs; the best T is kept, and
-    training stops after `patience` measurements without a better one.
-
-    -> {"nats", "bits", "best_step", "steps_run", "validation_nats", "train_pairs", "test_pairs"}.
-    """
-    if steps < 1:
-        raise ValueError(f"`steps` must be at least 1. Got {steps}.")
+    """Train T on x/z["fit"], keep the T that scores best on the "val" pairs, -> its bound on "test"."""
     torch.manual_seed(seed)
     generator = torch.Generator().manual_seed(seed)
-    groups = np.arange(len(x)) if groups is None else np.asarray(groups)
-    rest, test = episode_split(groups, test_fraction, seed)
-    fit, val = episode_split(groups[rest], test_fraction, seed + 1)
-    x_fit, x_val, x_test = _standardise(x[rest][fit], x[rest][val], x[test])
-    z_fit, z_val, z_test = _standardise(z[rest][fit], z[rest][val], z[test])
-
-    t_net = StatisticsNetwork(x.shape[1], z.shape[1], hidden)
+    t_net = StatisticsNetwork(x["fit"].shape[1], z["fit"].shape[1], hidden)
     optimizer = torch.optim.Adam(t_net.parameters(), lr=lr)
     ema: Tensor | None = None
-    best = (dv_bound(t_net, x_val, z_val, generator), 0, copy.deepcopy(t_net.state_dict()))
-    batch_size = min(batch_size, len(x_fit))
-    for step in tqdm(range(1, steps + 1), desc="MINE", disable=not progress):
-        idx = torch.randint(len(x_fit), (batch_size,), generator=generator)
-        x_b, z_b = x_fit[idx], z_fit[idx]
+    best = (dv_bound(t_net, x["val"], z["val"], generator), 0, copy.deepcopy(t_net.state_dict()))
+    batch_size = min(batch_size, len(x["fit"]))
+    for step in tqdm(range(1, steps + 1), desc="MINE", disable=not progress, leave=False):
+        idx = torch.randint(len(x["fit"]), (batch_size,), generator=generator)
+        x_b, z_b = x["fit"][idx], z["fit"][idx]
         t_joint = t_net(x_b, z_b)
         t_marginal = t_net(x_b, z_b[torch.randperm(batch_size, generator=generator)])
         mean_exp = torch.exp(torch.logsumexp(t_marginal, 0) - math.log(batch_size))
@@ -122,7 +115,7 @@ def estimate_mi(
         optimizer.step()
         if step % eval_every == 0 or step == steps:
             t_net.eval()
-            score = dv_bound(t_net, x_val, z_val, generator)
+            score = dv_bound(t_net, x["val"], z["val"], generator)
             t_net.train()
             if score > best[0]:
                 best = (score, step, copy.deepcopy(t_net.state_dict()))
@@ -130,15 +123,70 @@ def estimate_mi(
                 break  # T has started to fit the training pairs' noise
     t_net.load_state_dict(best[2])
     t_net.eval()
-    nats = dv_bound(t_net, x_test, z_test, generator)
     return {
-        "nats": nats,
-        "bits": nats / math.log(2),
+        "nats": dv_bound(t_net, x["test"], z["test"], generator),
         "best_step": best[1],
         "steps_run": step,
         "validation_nats": best[0],
-        "train_pairs": len(x_fit),
-        "test_pairs": len(x_test),
+        "train_pairs": len(x["fit"]),
+    }
+
+
+def estimate_mi(
+    x: np.ndarray,
+    z: np.ndarray,
+    groups: np.ndarray | None = None,
+    *,
+    folds: int = 5,
+    steps: int = 3000,
+    batch_size: int = 256,
+    hidden: int = 128,
+    lr: float = 1e-3,
+    ema_rate: float = 0.01,
+    eval_every: int = 100,
+    patience: int = 10,
+    val_fraction: float = 0.2,
+    seed: int = 0,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """MINE estimate of I(x; z) from paired rows of x (N, dx) and z (N, dz); `groups` (N,) keeps pairs of
+    one group (episode) on one side of each split (None: every pair is its own group).
+
+    Cross-fitted: the groups are dealt into `folds` test folds; for each, a fresh T trains on the other
+    groups less `val_fraction` of them, on which the bound is measured every `eval_every` steps (the best
+    T kept, training stopped after `patience` measurements without a better one), and the bound is taken
+    on the fold. The estimate is the mean over folds. One 20% test split of 100 episodes moved the bound
+    by 0.3 bits (s.d.) on fixed features, because a fold holds only ~20 distinct layouts; averaging
+    over folds that cover every episode once removes most of that.
+
+    -> {"nats", "bits", "bits_sem", "fold_bits", "best_steps", "steps_run", "validation_nats",
+        "train_pairs", "test_pairs", "folds"}.
+    """
+    if steps < 1:
+        raise ValueError(f"`steps` must be at least 1. Got {steps}.")
+    groups = np.arange(len(x)) if groups is None else np.asarray(groups)
+    settings = {"steps": steps, "batch_size": batch_size, "hidden": hidden, "lr": lr, "ema_rate": ema_rate}
+    settings |= {"eval_every": eval_every, "patience": patience, "progress": progress}
+    runs = []
+    for k, test in enumerate(episode_folds(groups, folds, seed)):
+        fit, val = episode_split(groups[~test], val_fraction, seed + 1 + k)
+        x_fit, x_val, x_test = _standardise(x[~test][fit], x[~test][val], x[test])
+        z_fit, z_val, z_test = _standardise(z[~test][fit], z[~test][val], z[test])
+        xs, zs = {"fit": x_fit, "val": x_val, "test": x_test}, {"fit": z_fit, "val": z_val, "test": z_test}
+        runs.append(fit_bound(xs, zs, **settings, seed=seed + k))
+    fold_bits = np.array([r["nats"] for r in runs]) / math.log(2)
+    nats = float(np.mean([r["nats"] for r in runs]))
+    return {
+        "nats": nats,
+        "bits": nats / math.log(2),
+        "bits_sem": float(fold_bits.std(ddof=1) / math.sqrt(folds)),
+        "fold_bits": [round(float(b), 4) for b in fold_bits],
+        "best_steps": [r["best_step"] for r in runs],
+        "steps_run": [r["steps_run"] for r in runs],
+        "validation_nats": [r["validation_nats"] for r in runs],
+        "train_pairs": int(np.mean([r["train_pairs"] for r in runs])),
+        "test_pairs": len(x),
+        "folds": folds,
     }
 
 
@@ -168,6 +216,9 @@ def main(argv: list[str] | None = None) -> None:
         help=f"whose (x, y) is X: {', '.join(OBJECT_KINDS)} (every one of that kind) or e.g. target_1",
     )
     parser.add_argument("--camera", default=None, help="image key whose feature is Z (default: the first)")
+    parser.add_argument(
+        "--folds", type=int, default=None, help="test folds over the episodes (default: 5, or 1 per episode)"
+    )
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--batch-size", type=int, default=256)
     parser.add_argument("--hidden", type=int, default=128)
@@ -177,6 +228,8 @@ def main(argv: list[str] | None = None) -> None:
     for name in ("steps", "batch_size", "hidden"):
         if getattr(args, name) < 1:
             raise ValueError(f"`{name.replace('_', '-')}` must be at least 1. Got {getattr(args, name)}.")
+    if args.folds is not None and not 2 <= args.folds <= args.episodes:
+        raise ValueError(f"`folds` must be between 2 and `episodes` ({args.episodes}). Got {args.folds}.")
     frames = frames_from_args(args)
     camera = args.camera or next(iter(frames.features))
     if camera not in frames.features:
@@ -188,6 +241,7 @@ def main(argv: list[str] | None = None) -> None:
         positions,
         frames.features[camera],
         frames.episodes,
+        folds=args.folds or min(5, args.episodes),
         steps=args.steps,
         batch_size=args.batch_size,
         hidden=args.hidden,

@@ -19,6 +19,8 @@ from point_lerobot.seeds import VALIDATION
 DIAGNOSTICS = "diagnostics.jsonl"
 MINE_OBJECT = "target"
 """MINE's X, as in the paper: every target's position."""
+MINE_FOLDS = 5
+"""MINE's test folds (fewer when there are fewer episodes)."""
 
 
 def todo(out: Path) -> list[tuple[dict, int, Path, list[str]]]:
@@ -51,13 +53,16 @@ def measure(checkpoint: Path, row: dict, episodes: int, mine_steps: int, device:
     probe = position_probe(frames)
     camera = next(iter(frames.features))
     positions = select_positions(frames.camera_positions(camera), MINE_OBJECT)
-    mine = estimate_mi(positions, frames.features[camera], frames.episodes, steps=mine_steps)
+    folds = min(MINE_FOLDS, episodes)
+    mine = estimate_mi(positions, frames.features[camera], frames.episodes, folds=folds, steps=mine_steps)
     return {
         "frame_of": frames.frame_of(camera),
         "r2": {name: v["mean"] for name, v in probe["r2"][camera].items()},
         "r2_arena": {name: v["mean"] for name, v in probe["r2_arena"].get(camera, {}).items()} or None,
         "mine_object": MINE_OBJECT,
         "mine_bits": round(mine["bits"], 4),
+        "mine_bits_sem": round(mine["bits_sem"], 4),
+        "mine_folds": mine["folds"],
         "bc_accuracy": round(frames.bc_accuracy, 4),
         "frames": frames.num_frames,
     }
@@ -78,7 +83,8 @@ def diagnose(out: Path, episodes: int = 100, mine_steps: int = 3000, device: str
         line = {k: row.get(k) for k in keys} | {"step": step, "checkpoints": kind, "episodes": episodes}
         results.append(out, line | figures, DIAGNOSTICS)
         r2 = ", ".join(f"{k} {v:.2f}" for k, v in figures["r2"].items() if v is not None)
-        say(f"{row['cell']} step {step} ({', '.join(kind)}): R^2 {r2}; MINE {figures['mine_bits']:.2f} bits")
+        mine = f"{figures['mine_bits']:.2f} ± {figures['mine_bits_sem']:.2f}"
+        say(f"{row['cell']} step {step} ({', '.join(kind)}): R^2 {r2}; MINE {mine} bits")
     return len(pending)
 
 
