@@ -418,22 +418,25 @@ def disc_curve_figure(rows: list[dict], path: Path) -> Path | None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    series = sorted({(r["task"], r["label"]) for r in curves.values()})
+    # Ten colours, then the same ten dashed, dotted, ...: a levers grid has more settings than colours.
+    styles = {key: (f"C{i % 10}", ("-", "--", ":", "-.")[i // 10 % 4]) for i, key in enumerate(series)}
     fig, ax = plt.subplots(figsize=(6.4, 3.8))
-    colours = {}
+    labelled = set()
     for _, r in sorted(curves.items()):
         key = (r["task"], r["label"])
         steps, accs = zip(*r["disc_acc_curve"], strict=True)
-        line = ax.plot(steps, accs, lw=1.2, color=colours.get(key),
-                       label=None if key in colours else f"{r['task']} {r['label']}")  # fmt: skip
-        colours.setdefault(key, line[0].get_color())
+        colour, style = styles[key]
+        label = None if key in labelled else f"{r['task']} {r['label']}"
+        ax.plot(steps, accs, lw=1.2, color=colour, ls=style, label=label)
+        labelled.add(key)
     ax.axhline(0.5, color="black", ls="--", lw=0.8, label="chance")
     ax.set_xlabel("training step")
     ax.set_ylabel("discriminator accuracy")
     ax.set_ylim(0.4, 1.0)
     ax.set_title(f"{grid_names(rows)}: D's accuracy during training (one line per seed)", fontsize=9)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))  # beside the curves, not on them
+    fig.savefig(path, dpi=100, bbox_inches="tight")
     plt.close(fig)
     return path
 
