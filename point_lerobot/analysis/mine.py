@@ -34,6 +34,9 @@ from point_lerobot.analysis.rollouts import (
     standardise,
 )
 
+FOLDS = 5
+"""Test folds of the cross-fitted estimate (one per episode when there are fewer episodes)."""
+
 EVAL_SHUFFLES = 8
 """Shuffles of z over the whole held-out set that make its marginal term (less noise than one)."""
 
@@ -137,7 +140,7 @@ def estimate_mi(
     z: np.ndarray,
     groups: np.ndarray | None = None,
     *,
-    folds: int = 5,
+    folds: int | None = None,
     steps: int = 3000,
     batch_size: int = 256,
     hidden: int = 128,
@@ -152,7 +155,8 @@ def estimate_mi(
     """MINE estimate of I(x; z) from paired rows of x (N, dx) and z (N, dz); `groups` (N,) keeps pairs of
     one group (episode) on one side of each split (None: every pair is its own group).
 
-    Cross-fitted: the groups are dealt into `folds` test folds; for each, a fresh T trains on the other
+    Cross-fitted: the groups are dealt into `folds` test folds (None: FOLDS, or one per group when there
+    are fewer); for each, a fresh T trains on the other
     groups less `val_fraction` of them, on which the bound is measured every `eval_every` steps (the best
     T kept, training stopped after `patience` measurements without a better one), and the bound is taken
     on the fold. The estimate is the mean over folds. One 20% test split of 100 episodes moved the bound
@@ -165,6 +169,7 @@ def estimate_mi(
     if steps < 1:
         raise ValueError(f"`steps` must be at least 1. Got {steps}.")
     groups = np.arange(len(x)) if groups is None else np.asarray(groups)
+    folds = min(FOLDS, len(np.unique(groups))) if folds is None else folds
     settings = {"steps": steps, "batch_size": batch_size, "hidden": hidden, "lr": lr, "ema_rate": ema_rate}
     settings |= {"eval_every": eval_every, "patience": patience, "progress": progress}
     runs = []
@@ -174,11 +179,11 @@ def estimate_mi(
         z_fit, z_val, z_test = _standardise(z[~test][fit], z[~test][val], z[test])
         xs, zs = {"fit": x_fit, "val": x_val, "test": x_test}, {"fit": z_fit, "val": z_val, "test": z_test}
         runs.append(fit_bound(xs, zs, **settings, seed=seed + k))
-    fold_bits = np.array([r["nats"] for r in runs]) / math.log(2)
-    nats = float(np.mean([r["nats"] for r in runs]))
+    fold_nats = np.array([r["nats"] for r in runs])
+    fold_bits = fold_nats / math.log(2)
     return {
-        "nats": nats,
-        "bits": nats / math.log(2),
+        "nats": float(fold_nats.mean()),
+        "bits": float(fold_bits.mean()),
         "bits_sem": float(fold_bits.std(ddof=1) / math.sqrt(folds)),
         "fold_bits": [round(float(b), 4) for b in fold_bits],
         "best_steps": [r["best_step"] for r in runs],
@@ -217,7 +222,10 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("--camera", default=None, help="image key whose feature is Z (default: the first)")
     parser.add_argument(
-        "--folds", type=int, default=None, help="test folds over the episodes (default: 5, or 1 per episode)"
+        "--folds",
+        type=int,
+        default=None,
+        help=f"test folds over the episodes (default: {FOLDS}, or 1 per episode)",
     )
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--batch-size", type=int, default=256)
@@ -241,7 +249,7 @@ def main(argv: list[str] | None = None) -> None:
         positions,
         frames.features[camera],
         frames.episodes,
-        folds=args.folds or min(5, args.episodes),
+        folds=args.folds,
         steps=args.steps,
         batch_size=args.batch_size,
         hidden=args.hidden,

@@ -19,8 +19,6 @@ from point_lerobot.seeds import VALIDATION
 DIAGNOSTICS = "diagnostics.jsonl"
 MINE_OBJECT = "target"
 """MINE's X, as in the paper: every target's position."""
-MINE_FOLDS = 5
-"""MINE's test folds (fewer when there are fewer episodes)."""
 
 
 def todo(out: Path) -> list[tuple[dict, int, Path, list[str]]]:
@@ -53,8 +51,7 @@ def measure(checkpoint: Path, row: dict, episodes: int, mine_steps: int, device:
     probe = position_probe(frames)
     camera = next(iter(frames.features))
     positions = select_positions(frames.camera_positions(camera), MINE_OBJECT)
-    folds = min(MINE_FOLDS, episodes)
-    mine = estimate_mi(positions, frames.features[camera], frames.episodes, folds=folds, steps=mine_steps)
+    mine = estimate_mi(positions, frames.features[camera], frames.episodes, steps=mine_steps)
     return {
         "frame_of": frames.frame_of(camera),
         "r2": {name: v["mean"] for name, v in probe["r2"][camera].items()},
