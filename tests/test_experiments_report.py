@@ -97,6 +97,21 @@ def test_diagnostics_are_averaged_over_seeds_for_each_checkpoint_kind(tmp_path):
     assert "| MR-T1-v0 | ego | point | last | 0,1 | 0.40 | 1.50 | 0.700 |" in table
 
 
+def test_score_against_position_is_drawn_from_the_chosen_checkpoints(tmp_path):
+    rows = [row(cell=f"c{i}", seed=i, mean_score=0.2 * i) for i in range(3)]
+    write(tmp_path, rows)
+    diag = {"task": "MR-T1-v0", "view": "allo", "label": "none", "episodes": 100, "bc_accuracy": 0.7,
+            "mine_bits": 1.0}  # fmt: skip
+    lines = [diag | {"cell": "c0", "seed": 0, "checkpoints": ["last"], "r2": {"target_0": 0.1}}]
+    (tmp_path / "diagnostics.jsonl").write_text("".join(json.dumps(d) + "\n" for d in lines))
+    assert "position.png" not in [p.name for p in write_report(tmp_path)]  # no chosen checkpoint diagnosed
+    lines += [diag | {"cell": f"c{i}", "seed": i, "checkpoints": ["chosen"], "r2": {"target_0": 0.1 * i}}
+              for i in range(3)]  # fmt: skip
+    (tmp_path / "diagnostics.jsonl").write_text("".join(json.dumps(d) + "\n" for d in lines))
+    assert [p.name for p in write_report(tmp_path)][-1] == "position.png"
+    assert (tmp_path / "position.png").stat().st_size > 5_000
+
+
 def test_report_via_the_command_line(tmp_path):
     empty = experiments("report", tmp_path, timeout=120)
     assert empty.returncode == 2 and empty.stderr.startswith("error: ") and "no results yet" in empty.stderr

@@ -1,7 +1,8 @@
 """`report DIR`: DIR/table.md in the paper's Table 1 layout (mean +- 95% interval over seeds, the pooled
 episode-level interval and the paper's number beside each), the paired differences seed by seed that a
-claim 'A beats B' rests on, a bar chart, and the distractor (Figure 5)
-and data-size (Figure 6) line figures when the grid has those axes."""
+claim 'A beats B' rests on, a bar chart, the distractor (Figure 5) and data-size (Figure 6) line
+figures when the grid has those axes, D's accuracy curves, and each cell's score against the position
+its features hold when `diagnose` has run."""
 
 from collections import defaultdict
 from dataclasses import dataclass
@@ -441,6 +442,54 @@ def disc_curve_figure(rows: list[dict], path: Path) -> Path | None:
     return path
 
 
+def _target_r2(line: dict) -> float | None:
+    """The probe's R^2 of the targets' positions (mean over targets): what POINT is meant to remove."""
+    values = [v for k, v in line["r2"].items() if k.startswith("target") and v is not None]
+    return sum(values) / len(values) if values else None
+
+
+def position_figure(rows: list[dict], lines: list[dict], path: Path, setting: str) -> Path | None:
+    """Each diagnosed cell's held-out score against the position its features hold (at the chosen
+    checkpoint): if position in the features is what keeps BC from generalising, the points fall to the
+    right. Pearson's r per task in the title. None when fewer than two cells have both."""
+    scores = {r["cell"]: r for r in rows if r["setting"] == setting}
+    chosen = [line for line in lines if "chosen" in line["checkpoints"] and line.get("cell") in scores]
+    points = [(scores[line["cell"]], x) for line in chosen if (x := _target_r2(line)) is not None]
+    if len(points) < 2:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    labels = sorted({row["label"] for row, _ in points})
+    tasks = sorted({row["task"] for row, _ in points})
+    marker = {task: "osD^v"[i % 5] for i, task in enumerate(tasks)}
+    # Ten colours, then the same ten hollow: a levers grid has more settings than colours.
+    style = {label: {"color": f"C{i % 10}" if i < 10 else "none", "edgecolors": f"C{i % 10}"}
+             for i, label in enumerate(labels)}  # fmt: skip
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for row, x in points:
+        ax.scatter(x, row[METRIC], marker=marker[row["task"]], s=36, **style[row["label"]])
+    for label in labels:
+        ax.scatter([], [], label=label, **style[label])
+    r_text = []
+    for task in tasks:
+        xy = np.array([(x, row[METRIC]) for row, x in points if row["task"] == task])
+        r = f"{np.corrcoef(xy.T)[0, 1]:+.2f}" if len(xy) > 2 and xy.std(axis=0).all() else "-"
+        r_text.append(f"{task} ({marker[task]}): r = {r}, {len(xy)} cells")
+    ax.set_xlabel("R^2 of the target's position from the features (chosen checkpoint)")
+    ax.set_ylabel(f"mean score ({setting} layouts)")
+    ax.set_ylim(0, 1)
+    ax.set_title(f"{grid_names(rows)}: does position in the features predict the score?\n"
+                 + "; ".join(r_text), fontsize=8)  # fmt: skip
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.savefig(path, dpi=100, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
 def write_report(out: Path) -> list[Path]:
     rows = results.read(out)
     if not rows:
@@ -468,4 +517,7 @@ def write_report(out: Path) -> list[Path]:
                                    "data size (Figure 6)"))  # fmt: skip
     if curve := disc_curve_figure(rows, out / "disc_acc.png"):
         written.append(curve)
+    lines = results.read(out, DIAGNOSTICS)
+    if scatter := position_figure(rows, lines, out / "position.png", main_setting):
+        written.append(scatter)
     return written
