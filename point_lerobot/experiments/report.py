@@ -134,7 +134,7 @@ def grid_names(rows: list[dict]) -> str:
     return " + ".join(dict.fromkeys(r["grid"] for r in rows))
 
 
-def table_markdown(rows: list[dict], out: Path) -> str:
+def table_markdown(rows: list[dict], out: Path, diagnostics: list[dict]) -> str:
     gs = groups(rows)
     grid = grid_names(rows)
     default_distractors = {
@@ -188,7 +188,7 @@ def table_markdown(rows: list[dict], out: Path) -> str:
             lines.append(f"| {shown} | {demos} | " + " | ".join(entries) + " |")
     lines += paired_markdown(gs)
     lines += validation_markdown(gs)
-    lines += diagnostics_markdown(results.read(out, DIAGNOSTICS))
+    lines += diagnostics_markdown(diagnostics)
     lines += ["", "## Every group", ""]
     lines.append(
         "| task | demos | view | regularizer or policy | setting | seeds | episodes | success | mean score "
@@ -495,7 +495,8 @@ def write_report(out: Path) -> list[Path]:
     if not rows:
         raise ReportError(f"{out / results.RESULTS}: no results yet (run the grid first)")
     written = [out / "table.md"]
-    written[0].write_text(table_markdown(rows, out))
+    diagnostics = results.read(out, DIAGNOSTICS)
+    written[0].write_text(table_markdown(rows, out, diagnostics))
     gs = groups(rows)
     main_setting = "test" if any(g.setting == "test" for g in gs) else gs[0].setting
     written.append(bar_chart(rows, out / "table.png", main_setting))
@@ -517,7 +518,6 @@ def write_report(out: Path) -> list[Path]:
                                    "data size (Figure 6)"))  # fmt: skip
     if curve := disc_curve_figure(rows, out / "disc_acc.png"):
         written.append(curve)
-    lines = results.read(out, DIAGNOSTICS)
-    if scatter := position_figure(rows, lines, out / "position.png", main_setting):
+    if scatter := position_figure(rows, diagnostics, out / "position.png", main_setting):
         written.append(scatter)
     return written
